@@ -1,0 +1,268 @@
+// spheremorph command line: a thin layer over the library. It parses options, prints, and maps
+// outcomes to exit codes; all the work is in the library.
+//
+// Exit codes: 0 ok; 1 usage error; 2 bad input (file unreadable or mesh refused);
+//             3 solver failed, did not converge, or the map is not valid; 4 output cannot be written;
+//             5 internal error.
+#include <CLI/CLI.hpp>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "errors.hpp"
+#include "pipeline.hpp"
+
+namespace {
+
+using namespace sm;
+namespace fs = std::filesystem;
+
+enum Exit { kOk = 0, kUsage = 1, kBadInput = 2, kSolveFailed = 3, kOutputError = 4, kInternal = 5 };
+
+const char* kExitCodes =
+    "Exit codes: 0 ok, 1 usage error, 2 bad input (unreadable file or mesh refused), "
+    "3 solver failed / did not converge / map not valid, 4 output cannot be written, 5 internal error.";
+
+double seconds_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+void check_output_dir(const std::string& path) {
+  fs::path dir = fs::path(path).parent_path();
+  if (dir.empty()) dir = ".";
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throw IOError(path + ": output directory " + dir.string() + " does not exist");
+  if (access(dir.c_str(), W_OK) != 0) throw IOError(path + ": output directory " + dir.string() + " is not writable");
+}
+
+int cmd_info(const std::string& in, bool json) {
+  ReadInfo ri;
+  TriMesh mesh = read_mesh(in, &ri);
+  TopologyReport r = analyse_topology(mesh);
+  if (json) {
+    nlohmann::json j = {{"input", in},
+                        {"vertices", r.vertices},
+                        {"edges", r.edges},
+                        {"faces", r.faces},
+                        {"components", r.components},
+                        {"boundary_edges", r.boundary_edges},
+                        {"nonmanifold_edges", r.nonmanifold_edges},
+                        {"nonmanifold_vertices", r.nonmanifold_vertices},
+                        {"unused_vertices", r.unused_vertices},
+                        {"degenerate_faces", r.degenerate_faces},
+                        {"duplicate_faces", r.duplicate_faces},
+                        {"euler_characteristic", r.euler_characteristic},
+                        {"genus", r.genus},
+                        {"consistently_outward", r.outward},
+                        {"polygons_triangulated", ri.polygons_triangulated},
+                        {"accepted", r.accepted},
+                        {"problems", r.problems}};
+    std::cout << j.dump(2) << "\n";
+  } else {
+    std::cout << in << "\n"
+              << "  vertices              " << r.vertices << "\n"
+              << "  edges                 " << r.edges << "\n"
+              << "  faces                 " << r.faces << "\n"
+              << "  components            " << r.components << "\n"
+              << "  boundary edges        " << r.boundary_edges << "\n"
+              << "  non-manifold edges    " << r.nonmanifold_edges << "\n"
+              << "  non-manifold vertices " << r.nonmanifold_vertices << "\n"
+              << "  unused vertices       " << r.unused_vertices << "\n"
+              << "  degenerate faces      " << r.degenerate_faces << "\n"
+              << "  duplicate faces       " << r.duplicate_faces << "\n"
+              << "  Euler characteristic  " << r.euler_characteristic << "\n"
+              << "  genus                 " << (r.genus >= 0 ? std::to_string(r.genus) : std::string("n/a")) << "\n"
+              << "  polygons triangulated " << ri.polygons_triangulated << "\n";
+    if (r.accepted)
+      std::cout << "  orientation           "
+                << (r.outward ? "consistent, outward" : "will be re-oriented (inconsistent or inward)") << "\n";
+    std::cout << "  accepted              " << (r.accepted ? "yes" : "no") << "\n";
+    for (const auto& p : r.problems) std::cout << "    - " << p << "\n";
+  }
+  return r.accepted ? kOk : kBadInput;
+}
+
+int cmd_check(const std::string& in, const std::string& sphere) {
+  LoadedMesh lm = load_and_check_mesh(in);
+  TriMesh sm = read_mesh(sphere);
+  if (sm.num_vertices() != lm.mesh.num_vertices())
+    throw InputError(sphere + ": has " + std::to_string(sm.num_vertices()) + " vertices, " + in + " has " +
+                     std::to_string(lm.mesh.num_vertices()));
+  // The certificate is of IN's (outward-oriented) faces with SPHERE's positions.
+  const Certificate c = certify_sphere_map(lm.mesh.F, sm.V);
+  std::cout << "certificate of " << sphere << " as a spherical map of " << in << "\n" << c.report();
+  return c.valid ? kOk : kSolveFailed;
+}
+
+class Progress {
+ public:
+  explicit Progress(bool on) : on_(on) {}
+  void operator()(const IterationRecord& r) {
+    if (!on_) return;
+    const auto now = std::chrono::steady_clock::now();
+    if (r.iteration > 0 && now - last_ < std::chrono::milliseconds(100)) return;
+    last_ = now;
+    std::fprintf(stderr, "\r  iter %5d  objective %.6e  violation %.2e  mu %.1e  %.2fs   ", r.iteration,
+                 r.objective, r.constraint_violation, r.mu, r.time_s);
+    std::fflush(stderr);
+    printed_ = true;
+  }
+  void done() {
+    if (printed_) std::fprintf(stderr, "\n");
+  }
+
+ private:
+  bool on_;
+  bool printed_ = false;
+  std::chrono::steady_clock::time_point last_{};
+};
+
+struct ParamArgs {
+  std::string input, output, stats, init = "auto", solver = "ipopt", constraints = "per-face";
+  double eps = kDefaultEpsFraction, time_limit = 0, tol = 1e-6;
+  int max_iter = 3000;
+  int laplace_max_iter = InitOptions{}.laplace_max_iterations;
+  std::vector<std::string> ipopt_options;
+  bool quiet = false;
+};
+
+int cmd_param(const ParamArgs& a) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!is_writable_mesh_extension(a.output)) {
+    std::cerr << "spheremorph: " << a.output << ": output extension must be .obj, .off or .ply\n";
+    return kUsage;
+  }
+  check_output_dir(a.output);
+  if (!a.stats.empty()) check_output_dir(a.stats);
+
+  ParamRequest req;
+  req.init = parse_init_method(a.init);
+  req.solver = a.solver;
+  if (a.constraints == "per-face") req.constraints = ConstraintMode::PerFace;
+  else if (a.constraints == "paper") req.constraints = ConstraintMode::Paper;
+  else throw std::invalid_argument("--constraints must be per-face or paper");
+  req.eps_fraction = a.eps;
+  req.solver_options.max_iterations = a.max_iter;
+  req.solver_options.tolerance = a.tol;
+  req.solver_options.time_limit_s = a.time_limit;
+  req.init_options.laplace_max_iterations = a.laplace_max_iter;
+  for (const auto& kv : a.ipopt_options) {
+    auto eq = kv.find('=');
+    if (eq == std::string::npos || eq == 0) throw std::invalid_argument("--ipopt-option expects KEY=VALUE, got '" + kv + "'");
+    if (a.solver != "ipopt") throw std::invalid_argument("--ipopt-option given but --solver is " + a.solver);
+    req.solver_options.backend_options.push_back({kv.substr(0, eq), kv.substr(eq + 1)});
+  }
+  Progress progress(!a.quiet && isatty(STDERR_FILENO));
+  req.solver_options.progress = [&progress](const IterationRecord& r) { progress(r); };
+
+  LoadedMesh lm = load_and_check_mesh(a.input);
+  const double t_load = seconds_since(t0);
+  if (lm.reoriented_faces > 0 && !a.quiet)
+    std::cerr << "spheremorph: " << a.input << ": " << lm.reoriented_faces
+              << " face(s) re-oriented for a consistent outward orientation\n";
+  ParamRun run = run_param(lm.mesh, req);
+  progress.done();
+
+  if (!a.stats.empty()) write_json_file(a.stats, param_stats(lm, a.input, req, run, t_load));
+  const SolverSummary& s = run.solve;
+  if (!a.quiet)
+    std::cerr << "spheremorph: " << a.input << ": |V|=" << lm.mesh.num_vertices() << " |F|=" << lm.mesh.num_faces()
+              << " |C|=" << run.constraints << "  init " << to_string(run.init.method) << " ("
+              << run.init.iterations << " it, " << run.init.time_s << " s)  solver " << s.backend << ": "
+              << to_string(s.status) << " (" << s.native_status << "), " << s.iterations << " it, "
+              << run.time_solve_s << " s  objective " << s.final_objective << "  valid "
+              << (run.valid ? "yes" : "NO") << "  total " << run.time_total_s << " s\n";
+  if (!run.valid) {
+    std::cerr << "spheremorph: " << a.input << ": no valid map: " << s.message << "\n"
+              << s.certificate.report() << "nothing written to " << a.output << "\n";
+    return kSolveFailed;
+  }
+  TriMesh out;
+  out.V = s.X;
+  out.F = lm.mesh.F;
+  write_mesh(a.output, out);
+  if (!run.succeeded()) {
+    std::cerr << "spheremorph: " << a.input << ": solver did not converge (" << to_string(s.status)
+              << "); the certified-valid " << to_string(s.end_state) << " was written to " << a.output << "\n";
+    return kSolveFailed;
+  }
+  return kOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"spheremorph: certified-valid spherical parameterization of closed genus-0 meshes"};
+  app.footer(kExitCodes);
+  app.require_subcommand(1);
+
+  ParamArgs pa;
+  auto* param = app.add_subcommand("param", "map a mesh to the unit sphere (certified valid)");
+  param->add_option("IN", pa.input, "input mesh (.obj .off .ply .stl)")->required();
+  param->add_option("-o,--output", pa.output, "output sphere map (.obj .off .ply): IN's vertex order and faces")->required();
+  param->add_option("--init", pa.init, "initial map")->check(CLI::IsMember({"auto", "laplace", "barycentric", "tutte"}))->capture_default_str();
+  param->add_option("--solver", pa.solver, "optimization back-end (see `spheremorph solvers`)")->capture_default_str();
+  param->add_option("--constraints", pa.constraints, "per-face: one det >= eps per face; paper: three (the paper's |C|)")
+      ->check(CLI::IsMember({"per-face", "paper"}))->capture_default_str();
+  param->add_option("--eps", pa.eps, "orientation bound det >= eps as a fraction of the mean face's det 8*pi/|F|")
+      ->check(CLI::Range(0.0, 0.9))->capture_default_str();
+  param->add_option("--max-iter", pa.max_iter, "solver iteration limit")->check(CLI::PositiveNumber)->capture_default_str();
+  param->add_option("--tol", pa.tol, "solver convergence tolerance")->check(CLI::PositiveNumber)->capture_default_str();
+  param->add_option("--time-limit", pa.time_limit, "solver wall-clock limit in seconds (0: none)")->check(CLI::NonNegativeNumber)->capture_default_str();
+  param->add_option("--laplace-max-iter", pa.laplace_max_iter, "cap of the Laplacian smoothing init")->check(CLI::PositiveNumber)->capture_default_str();
+  param->add_option("--stats", pa.stats, "write the run record (JSON)");
+  param->add_option("--ipopt-option", pa.ipopt_options, "Ipopt option KEY=VALUE (repeatable)");
+  param->add_flag("-q,--quiet", pa.quiet, "no progress or summary on stderr");
+  param->footer(kExitCodes);
+
+  std::string check_in, check_sphere;
+  auto* check = app.add_subcommand("check", "certificate of a spherical map: exit 0 only if valid");
+  check->add_option("IN", check_in, "the mesh")->required();
+  check->add_option("SPHERE", check_sphere, "its spherical map (same vertex order)")->required();
+  check->footer(kExitCodes);
+
+  std::string info_in;
+  bool info_json = false;
+  auto* info = app.add_subcommand("info", "counts and topology checks of a mesh, and whether it is accepted");
+  info->add_option("IN", info_in, "the mesh")->required();
+  info->add_flag("--json", info_json, "print JSON");
+  info->footer(kExitCodes);
+
+  auto* solvers = app.add_subcommand("solvers", "list the compiled-in back-ends and their capabilities");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? kOk : kUsage;
+  }
+
+  try {
+    if (*param) return cmd_param(pa);
+    if (*check) return cmd_check(check_in, check_sphere);
+    if (*info) return cmd_info(info_in, info_json);
+    if (*solvers) {
+      for (const auto& b : available_backends())
+        std::cout << b.name << ": " << b.description << "\n    exact_hessian=" << b.exact_hessian
+                  << " sparse=" << b.sparse << " sphere_as_constraints=" << b.handles_equalities
+                  << " feasible_iterates=" << b.feasible_iterates << "\n";
+      return kOk;
+    }
+  } catch (const InputError& e) {
+    std::cerr << "spheremorph: " << e.what() << "\n";
+    return kBadInput;
+  } catch (const IOError& e) {
+    std::cerr << "spheremorph: " << e.what() << "\n";
+    return kOutputError;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "spheremorph: " << e.what() << "\n";
+    return kUsage;
+  } catch (const std::exception& e) {
+    std::cerr << "spheremorph: internal error: " << e.what() << "\n";
+    return kInternal;
+  }
+  return kUsage;
+}

@@ -1,0 +1,189 @@
+#include "pipeline.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "errors.hpp"
+
+#ifndef SM_GIT_REV
+#define SM_GIT_REV "unknown"
+#endif
+#ifndef SM_IPOPT_VERSION
+#define SM_IPOPT_VERSION "none"
+#endif
+
+namespace sm {
+namespace {
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+std::string cpu_model() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("model name", 0) == 0) {
+      auto p = line.find(':');
+      if (p != std::string::npos) return line.substr(p + 2);
+    }
+  return "unknown";
+}
+
+nlohmann::json certificate_json(const Certificate& c) {
+  return {{"valid", c.valid},          {"orientation_ok", c.orientation_ok}, {"cover_ok", c.cover_ok},
+          {"unit_ok", c.unit_ok},      {"flipped_faces", c.flipped_faces},   {"degenerate_faces", c.degenerate_faces},
+          {"min_det", c.min_det},      {"min_det_face", c.min_det_face},     {"area_sum", c.area_sum},
+          {"cover", c.cover},          {"max_unit_deviation", c.max_unit_deviation}};
+}
+
+nlohmann::json init_json(const InitResult& r) {
+  return {{"method", to_string(r.method)}, {"success", r.success},   {"iterations", r.iterations},
+          {"time_s", r.time_s},            {"message", r.message},   {"certificate", certificate_json(r.certificate)}};
+}
+}  // namespace
+
+bool ParamRun::succeeded() const {
+  const SolveStatus s = solve.status;
+  return valid && (s == SolveStatus::Converged || s == SolveStatus::Acceptable || s == SolveStatus::NotRun);
+}
+
+ParamRun run_param(const TriMesh& mesh, const ParamRequest& req) {
+  const auto t0 = Clock::now();
+  auto backend = create_backend(req.solver);
+  if (!backend) throw std::invalid_argument("unknown or not compiled-in solver '" + req.solver + "'");
+  ParamRun run;
+  run.centre = surface_centroid(mesh);
+  run.target = central_projection(mesh, run.centre);
+  SphereProblem problem(mesh.F, run.target, req.eps_fraction, req.constraints);
+  run.constraints = problem.num_constraints();
+  run.eps = problem.eps();
+
+  run.init = initial_map(mesh, run.target, req.init, req.init_options);
+  run.time_init_s = since(t0);
+  const auto t1 = Clock::now();
+  if (!run.init.success) {
+    run.solve.backend = req.solver;
+    run.solve.status = SolveStatus::InvalidStart;
+    run.solve.native_status = "not_started";
+    run.solve.message = "the initial map (" + std::string(to_string(run.init.method)) +
+                        ") is not a valid map: " + run.init.message;
+    run.solve.X = run.init.X;
+    run.solve.certificate = run.init.certificate;
+    run.solve.end_state = EndState::Invalid;
+    run.solve.initial_objective = run.solve.final_objective = problem.objective(run.init.X.data());
+  } else {
+    run.solve = backend->solve(problem, run.init.X, req.solver_options);
+  }
+  run.time_solve_s = since(t1);
+  run.time_total_s = since(t0);
+  run.valid = run.solve.end_state != EndState::Invalid && run.solve.certificate.valid;
+  return run;
+}
+
+nlohmann::json run_identity() {
+  char host[256] = {0};
+  gethostname(host, sizeof(host) - 1);
+  std::time_t now = std::time(nullptr);
+  char date[32];
+  std::strftime(date, sizeof(date), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  return {{"revision", SM_GIT_REV},
+          {"date", date},
+          {"host", host},
+          {"cpu", cpu_model()},
+          {"hardware_threads", std::thread::hardware_concurrency()},
+          {"compiler", std::string("g++ ") + __VERSION__},
+#ifdef NDEBUG
+          {"build", "release"},
+#else
+          {"build", "debug"},
+#endif
+          {"ipopt_version", SM_IPOPT_VERSION}};
+}
+
+nlohmann::json param_stats(const LoadedMesh& in, const std::string& input_path, const ParamRequest& req,
+                           const ParamRun& run, double time_load_s) {
+  const SolverSummary& s = run.solve;
+  nlohmann::json j;
+  j["input"] = input_path;
+  j["vertices"] = in.mesh.num_vertices();
+  j["faces"] = in.mesh.num_faces();
+  j["edges"] = in.topology.edges;
+  j["constraints"] = run.constraints;
+  j["constraint_mode"] = to_string(req.constraints);
+  j["eps_fraction"] = req.eps_fraction;
+  j["eps"] = run.eps;
+  j["reoriented_faces"] = in.reoriented_faces;
+  j["polygons_triangulated"] = in.read.polygons_triangulated;
+  j["centre"] = {run.centre.x(), run.centre.y(), run.centre.z()};
+  j["init_requested"] = to_string(req.init);
+  j["init"] = to_string(run.init.method);
+  j["init_valid"] = run.init.success;
+  j["init_iterations"] = run.init.iterations;
+  j["init_message"] = run.init.message;
+  nlohmann::json attempts = nlohmann::json::array();
+  for (const auto& a : run.init.attempts) attempts.push_back(init_json(a));
+  if (run.init.attempts.empty()) attempts.push_back(init_json(run.init));
+  j["init_attempts"] = attempts;
+  j["solver"] = req.solver;
+  j["iterations"] = s.iterations;
+  j["evaluations"] = {{"objective", s.objective_evaluations}, {"constraints", s.constraint_evaluations},
+                      {"jacobian", s.jacobian_evaluations}, {"hessian", s.hessian_evaluations}};
+  j["time_load_s"] = time_load_s;
+  j["time_init_s"] = run.time_init_s;
+  j["time_solve_s"] = run.time_solve_s;
+  j["time_total_s"] = run.time_total_s;
+  j["initial_objective"] = s.initial_objective;
+  j["objective"] = s.final_objective;
+  j["solver_objective"] = s.solver_objective;
+  j["final_constraint_violation"] = s.final_constraint_violation;
+  j["valid"] = run.valid;
+  j["flipped_faces"] = s.certificate.flipped_faces;
+  j["degenerate_faces"] = s.certificate.degenerate_faces;
+  j["min_det"] = s.certificate.min_det;
+  j["cover"] = s.certificate.cover;
+  j["certificate"] = certificate_json(s.certificate);
+  j["status"] = to_string(s.status);
+  j["end_state"] = to_string(s.end_state);
+  j["solver_status"] = s.native_status;
+  j["solver_message"] = s.message;
+  j["succeeded"] = run.succeeded();
+  nlohmann::json opts = nlohmann::json::object();
+  for (const auto& kv : s.options_used) opts[kv.first] = kv.second;
+  j["solver_options"] = opts;
+  j["options"] = {{"max_iterations", req.solver_options.max_iterations},
+                  {"tolerance", req.solver_options.tolerance},
+                  {"time_limit_s", req.solver_options.time_limit_s},
+                  {"laplace_max_iterations", req.init_options.laplace_max_iterations}};
+  nlohmann::json trace = nlohmann::json::array();
+  for (const auto& r : s.trace)
+    trace.push_back({r.iteration, r.objective, r.constraint_violation, r.mu, r.time_s});
+  j["trace_columns"] = {"iteration", "objective", "constraint_violation", "mu", "time_s"};
+  j["trace"] = trace;
+  j["identity"] = run_identity();
+  return j;
+}
+
+void write_json_file(const std::string& path, const nlohmann::json& j) {
+  namespace fs = std::filesystem;
+  const fs::path target(path);
+  const fs::path tmp = target.string() + ".tmp" + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp);
+    if (!out) throw IOError(path + ": cannot be written");
+    out << j.dump(2) << "\n";
+    if (!out) throw IOError(path + ": write failed");
+  }
+  std::error_code ec;
+  fs::rename(tmp, target, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw IOError(path + ": cannot be moved into place");
+  }
+}
+
+}  // namespace sm

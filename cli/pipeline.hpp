@@ -1,0 +1,49 @@
+#pragma once
+// The parameterization pipeline shared by the command line and the experiments: initial map,
+// the common problem, a back-end, the certificate, and the run record (stats JSON).
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "init_maps.hpp"
+#include "solver.hpp"
+#include "topology.hpp"
+
+namespace sm {
+
+struct ParamRequest {
+  InitMethod init = InitMethod::Auto;
+  std::string solver = "ipopt";
+  ConstraintMode constraints = ConstraintMode::PerFace;
+  double eps_fraction = kDefaultEpsFraction;
+  InitOptions init_options;
+  SolverOptions solver_options;
+};
+
+struct ParamRun {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();  ///< area centroid used for eq. 7
+  Points target;                                     ///< v^0
+  InitResult init;
+  SolverSummary solve;
+  int constraints = 0;  ///< |C| as the paper counts it
+  double eps = 0;       ///< raw det bound
+  double time_init_s = 0, time_solve_s = 0, time_total_s = 0;
+  bool valid = false;   ///< the returned map (solve.X) is certified valid
+  /// Requested work done: a certified map and a converged (or not requested) solve.
+  bool succeeded() const;
+};
+
+/// Runs init + solve + certificate on a checked, outward-oriented mesh. Throws
+/// std::invalid_argument for an unknown back-end or a bad back-end option.
+ParamRun run_param(const TriMesh& mesh, const ParamRequest& request);
+
+/// The stats record of a run (see README, "Stats record").
+nlohmann::json param_stats(const LoadedMesh& input, const std::string& input_path, const ParamRequest& request,
+                           const ParamRun& run, double time_load_s);
+
+/// Machine and revision identity recorded with every result.
+nlohmann::json run_identity();
+
+/// Writes JSON to a temporary file beside path, then renames it into place. Throws IOError.
+void write_json_file(const std::string& path, const nlohmann::json& j);
+
+}  // namespace sm

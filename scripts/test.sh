@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Sets up a fresh Debian 12 machine, builds, and passes the tests: the unit tests, the regression
+# test over ../shared/data/meshes (skipped, loudly, when that folder is absent), and the unit tests
+# once more under AddressSanitizer + UndefinedBehaviorSanitizer.
+#   SM_SKIP_SANITIZE=1  skip the sanitizer build    SM_JOBS=N  parallel build/test jobs
+set -euo pipefail
+cd "$(dirname "$0")/.."
+JOBS=${SM_JOBS:-$(nproc)}
+
+bash scripts/setup.sh
+
+echo "== release build"
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build build -j "$JOBS"
+
+echo "== unit tests"
+ctest --test-dir build -L unit -j "$JOBS" --output-on-failure --timeout 600
+
+echo "== regression tests (shared meshes)"
+ctest --test-dir build -L regression --output-on-failure --timeout 2400
+
+if [ "${SM_SKIP_SANITIZE:-0}" != "1" ]; then
+  echo "== unit tests under ASan + UBSan"
+  cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSPHEREMORPH_SANITIZE=ON \
+        -DSPHEREMORPH_BUILD_BENCHMARKS=OFF >/dev/null
+  cmake --build build-asan -j "$JOBS"
+  ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+    ctest --test-dir build-asan -L unit -j "$JOBS" --output-on-failure --timeout 1200
+fi
+echo "== all tests passed"

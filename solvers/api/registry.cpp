@@ -1,0 +1,52 @@
+// The back-end registry: every back-end compiled into this build, by name.
+#include <chrono>
+
+#include "solver.hpp"
+#ifdef SM_HAVE_IPOPT
+#include "ipopt_backend.hpp"
+#endif
+
+namespace sm {
+namespace {
+
+// "none": returns the start (normalised and certified) unchanged.
+class NoneBackend : public Backend {
+ public:
+  BackendInfo info() const override {
+    return {"none", "no optimization: the initial map is the result", false, false, false, true};
+  }
+  SolverSummary solve(const SphereProblem& problem, const Points& start, const SolverOptions& options) override {
+    const auto t0 = std::chrono::steady_clock::now();
+    SolverSummary s;
+    s.backend = "none";
+    s.status = SolveStatus::NotRun;
+    s.native_status = "none";
+    s.message = "no optimization requested";
+    s.initial_objective = problem.objective(start.data());
+    s.solver_objective = s.initial_objective;
+    finalize_end_state(problem, start, nullptr, nullptr, options, s);
+    s.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return s;
+  }
+};
+
+}  // namespace
+
+std::vector<BackendInfo> available_backends() {
+  std::vector<BackendInfo> out;
+  out.push_back(NoneBackend().info());
+#ifdef SM_HAVE_IPOPT
+  out.push_back(ipopt_backend_info());
+#endif
+  return out;
+}
+
+std::unique_ptr<Backend> create_backend(const std::string& name) {
+  if (name == "none") return std::make_unique<NoneBackend>();
+#ifdef SM_HAVE_IPOPT
+  if (name == "ipopt") return make_ipopt_backend();
+#endif
+  return nullptr;
+}
+
+}  // namespace sm

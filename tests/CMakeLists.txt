@@ -1,0 +1,19 @@
+find_package(GTest CONFIG REQUIRED)
+include(GoogleTest)
+
+# sm_unit_test(NAME SOURCES... LIBS ...): a GoogleTest executable whose tests are discovered into
+# CTest with the label "unit".
+function(sm_unit_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE SM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  gtest_discover_tests(${name} PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+endfunction()
+
+sm_unit_test(test_mesh SOURCES test_mesh.cpp LIBS sm_mesh)
+sm_unit_test(test_problem SOURCES test_problem.cpp LIBS sm_param)
+sm_unit_test(test_shapes SOURCES test_shapes.cpp LIBS sm_mesh)
+sm_unit_test(test_certificate SOURCES test_certificate.cpp LIBS sm_certificate)
+sm_unit_test(test_init_maps SOURCES test_init_maps.cpp LIBS sm_param)
+sm_unit_test(test_init_maps_shared SOURCES test_init_maps_shared.cpp LIBS sm_param)

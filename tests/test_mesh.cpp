@@ -1,0 +1,210 @@
+// Mesh input: every bad-input case is refused with a message naming the file and the problem;
+// good inputs (OBJ/OFF/COFF/PLY/STL, polygons, inconsistent orientation) are read as documented.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "errors.hpp"
+#include "mesh_io.hpp"
+#include "topology.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace sm;
+
+class MeshInput : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("sm_test_mesh_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string write(const std::string& name, const std::string& text) {
+    const std::string p = (dir_ / name).string();
+    std::ofstream(p, std::ios::binary) << text;
+    return p;
+  }
+  // Expects load_and_check_mesh to throw InputError whose message names the file and contains
+  // `what`.
+  void expect_refused(const std::string& path, const std::string& what) {
+    try {
+      load_and_check_mesh(path);
+      FAIL() << path << " was accepted, expected: " << what;
+    } catch (const InputError& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find(path), std::string::npos) << msg;
+      EXPECT_NE(msg.find(what), std::string::npos) << "expected '" << what << "' in: " << msg;
+    }
+  }
+  fs::path dir_;
+};
+
+const char* kTetraOff = "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
+
+TEST_F(MeshInput, ReadsClosedTetrahedron) {
+  const auto lm = load_and_check_mesh(write("t.off", kTetraOff));
+  EXPECT_EQ(lm.mesh.num_vertices(), 4);
+  EXPECT_EQ(lm.mesh.num_faces(), 4);
+  EXPECT_TRUE(lm.topology.accepted);
+  EXPECT_EQ(lm.topology.genus, 0);
+  EXPECT_EQ(lm.topology.edges, 6);
+  EXPECT_EQ(lm.reoriented_faces, 0);
+}
+
+TEST_F(MeshInput, MissingEmptyAndUnsupported) {
+  expect_refused((dir_ / "nope.off").string(), "no such file");
+  expect_refused(write("e.off", ""), "empty");
+  expect_refused(write("x.xyz", "1 2 3\n"), "unsupported");
+  expect_refused(write("g.off", "this is not a mesh\n"), "");
+}
+
+TEST_F(MeshInput, TruncatedOff) {
+  expect_refused(write("tr.off", "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n"), "truncated");
+}
+
+TEST_F(MeshInput, NonFiniteCoordinate) {
+  expect_refused(write("nan.obj", "v 0 0 0\nv 1 0 0\nv 0 nan 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n"),
+                 "non-finite");
+}
+
+TEST_F(MeshInput, IndexOutOfRange) {
+  expect_refused(write("oor.off", "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 9\n"),
+                 "out of range");
+}
+
+TEST_F(MeshInput, RepeatedIndex) {
+  expect_refused(write("rep.off", "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 1 3\n"),
+                 "repeat a vertex");
+}
+
+TEST_F(MeshInput, BoundaryEdges) {
+  expect_refused(write("open.off", "OFF\n4 3 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n"),
+                 "boundary edge");
+}
+
+TEST_F(MeshInput, NonManifoldEdge) {
+  // Three tetrahedra-like fins on edge 0-1.
+  expect_refused(write("nme.off",
+                       "OFF\n5 6 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n0 -1 0\n"
+                       "3 0 1 2\n3 1 0 3\n3 0 1 4\n3 1 2 3\n3 0 2 3\n3 1 4 0\n"),
+                 "non-manifold edge");
+}
+
+TEST_F(MeshInput, NonManifoldVertexAndComponents) {
+  // Two tetrahedra sharing vertex 0: edges are manifold, vertex 0 is not.
+  const std::string two =
+      "OFF\n7 8 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n-1 0 0\n0 -1 0\n0 0 -1\n"
+      "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n3 0 5 4\n3 0 4 6\n3 0 6 5\n3 4 5 6\n";
+  expect_refused(write("nmv.off", two), "non-manifold vertex");
+  const std::string disjoint =
+      "OFF\n8 8 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n5 0 0\n6 0 0\n5 1 0\n5 0 1\n"
+      "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n3 4 6 5\n3 4 5 7\n3 4 7 6\n3 5 6 7\n";
+  expect_refused(write("two.off", disjoint), "2 connected components");
+}
+
+TEST_F(MeshInput, UnusedVertex) {
+  expect_refused(write("unused.off", "OFF\n5 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n9 9 9\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n"),
+                 "used by no face");
+}
+
+TEST_F(MeshInput, DuplicateFace) {
+  expect_refused(write("dup.off", "OFF\n4 5 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n3 1 2 3\n"),
+                 "duplicate face");
+}
+
+TEST_F(MeshInput, GenusOneTorusRefused) {
+  // 4 x 4 quad torus, triangulated.
+  const int R = 4, S = 4;
+  std::string off = "OFF\n" + std::to_string(R * S) + " " + std::to_string(2 * R * S) + " 0\n";
+  for (int i = 0; i < R; ++i)
+    for (int j = 0; j < S; ++j) {
+      double u = 2 * M_PI * i / R, v = 2 * M_PI * j / S;
+      off += std::to_string((2 + std::cos(v)) * std::cos(u)) + " " + std::to_string((2 + std::cos(v)) * std::sin(u)) +
+             " " + std::to_string(std::sin(v)) + "\n";
+    }
+  auto id = [&](int i, int j) { return ((i + R) % R) * S + (j + S) % S; };
+  for (int i = 0; i < R; ++i)
+    for (int j = 0; j < S; ++j) {
+      off += "3 " + std::to_string(id(i, j)) + " " + std::to_string(id(i + 1, j)) + " " + std::to_string(id(i + 1, j + 1)) + "\n";
+      off += "3 " + std::to_string(id(i, j)) + " " + std::to_string(id(i + 1, j + 1)) + " " + std::to_string(id(i, j + 1)) + "\n";
+    }
+  expect_refused(write("torus.off", off), "genus 1");
+}
+
+TEST_F(MeshInput, QuadsAreTriangulated) {
+  const std::string cube =
+      "v -1 -1 -1\nv 1 -1 -1\nv 1 1 -1\nv -1 1 -1\nv -1 -1 1\nv 1 -1 1\nv 1 1 1\nv -1 1 1\n"
+      "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
+  const auto lm = load_and_check_mesh(write("cube.obj", cube));
+  EXPECT_EQ(lm.mesh.num_faces(), 12);
+  EXPECT_EQ(lm.read.polygons_triangulated, 6);
+  EXPECT_TRUE(lm.topology.accepted);
+}
+
+TEST_F(MeshInput, InconsistentAndInwardOrientationAreFixed) {
+  // Face 3 reversed: one inconsistent face.
+  const auto lm = load_and_check_mesh(
+      write("incons.off", "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 3 2 1\n"));
+  EXPECT_EQ(lm.reoriented_faces, 1);
+  EXPECT_FALSE(lm.topology.outward);
+  // All reversed (inward): every face flipped.
+  const auto in = load_and_check_mesh(
+      write("inward.off", "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 3 1\n3 0 2 3\n3 1 3 2\n"));
+  EXPECT_EQ(in.reoriented_faces, 4);
+  // Result is outward: positive signed volume.
+  double vol = 0;
+  for (int f = 0; f < 4; ++f) {
+    Eigen::Vector3d a = in.mesh.V.row(in.mesh.F(f, 0)), b = in.mesh.V.row(in.mesh.F(f, 1)), c = in.mesh.V.row(in.mesh.F(f, 2));
+    vol += a.dot(b.cross(c));
+  }
+  EXPECT_GT(vol, 0);
+}
+
+TEST_F(MeshInput, CoffPlyAndStl) {
+  auto a = load_and_check_mesh(write("c.off",
+                                     "COFF\n4 4 0\n0 0 0 255 0 0 255\n1 0 0 0 255 0 255\n0 1 0 0 0 255 255\n0 0 1 9 9 9 255\n"
+                                     "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n"));
+  EXPECT_EQ(a.mesh.num_vertices(), 4);
+  auto b = load_and_check_mesh(write("p.ply",
+                                     "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+                                     "property float z\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n"
+                                     "0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n"));
+  EXPECT_EQ(b.mesh.num_faces(), 4);
+  const char* stl =
+      "solid t\n"
+      "facet normal 0 0 -1\nouter loop\nvertex 0 0 0\nvertex 0 1 0\nvertex 1 0 0\nendloop\nendfacet\n"
+      "facet normal 0 -1 0\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 0 1\nendloop\nendfacet\n"
+      "facet normal -1 0 0\nouter loop\nvertex 0 0 0\nvertex 0 0 1\nvertex 0 1 0\nendloop\nendfacet\n"
+      "facet normal 1 1 1\nouter loop\nvertex 1 0 0\nvertex 0 1 0\nvertex 0 0 1\nendloop\nendfacet\n"
+      "endsolid t\n";
+  auto c = load_and_check_mesh(write("s.stl", stl));
+  EXPECT_EQ(c.mesh.num_vertices(), 4) << "STL vertices must be merged by position";
+  EXPECT_EQ(c.mesh.num_faces(), 4);
+}
+
+TEST_F(MeshInput, WriteRoundTripIsBitExact) {
+  TriMesh m = load_and_check_mesh(write("t.off", kTetraOff)).mesh;
+  m.V.row(1) << 0.1234567890123456789, 1.0 / 3.0, std::sqrt(2.0);
+  for (const std::string ext : {".obj", ".off", ".ply"}) {
+    const std::string p = (dir_ / ("rt" + ext)).string();
+    write_mesh(p, m);
+    TriMesh r = read_mesh(p);
+    ASSERT_EQ(r.V.rows(), 4) << ext;
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(r.V(1, k), m.V(1, k)) << ext << " coordinate " << k;
+    EXPECT_EQ(r.F, m.F) << ext;
+  }
+}
+
+TEST_F(MeshInput, WriteToMissingDirectoryFailsWithoutPartialFile) {
+  TriMesh m = load_and_check_mesh(write("t.off", kTetraOff)).mesh;
+  EXPECT_THROW(write_mesh((dir_ / "no/such/dir/out.obj").string(), m), IOError);
+  EXPECT_THROW(write_mesh((dir_ / "out.xyz").string(), m), IOError);
+  EXPECT_FALSE(fs::exists(dir_ / "out.xyz"));
+}
+
+}  // namespace
