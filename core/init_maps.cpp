@@ -13,6 +13,9 @@
 #include <chrono>
 #include <cmath>
 #include <complex>
+#include <cstdlib>
+#include <cstdio>
+#include <Eigen/IterativeLinearSolvers>
 #include <cstdint>
 #include <limits>
 #include <sstream>
@@ -51,6 +54,8 @@ constexpr double kPi = 3.14159265358979323846;
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
+bool dbg_env(const char* name);
+#define DBG_T(label) do { if (dbg_env("SM_DBG")) std::fprintf(stderr, "  [%s] %.4f\n", label, seconds_since(t0)); } while (0)
 
 void check_inputs(const TriMesh& mesh, const Points& target, const char* who) {
   const Eigen::Index n = mesh.V.rows();
@@ -112,6 +117,8 @@ FastCheck fast_check(const Faces& F, const Points& X) {
   if (r.folds == 0) r.cover = cover_of(F, X);
   return r;
 }
+
+bool dbg_env(const char* name) { const char* v = std::getenv(name); return v && *v == '1'; }
 
 std::string fmt(double v, int prec = 3) {
   std::ostringstream s;
@@ -194,6 +201,33 @@ Eigen::VectorXd vertex_areas(const TriMesh& mesh) {
   double total = a.sum();
   if (!(total > 0) || !std::isfinite(total)) a.setOnes();  // degenerate geometry: uniform weights
   return a;
+}
+
+// Solves A X = B for the symmetric positive definite A (a Dirichlet graph Laplacian).
+bool solve_spd(const Eigen::SparseMatrix<double>& A, const Eigen::MatrixXd& B, Eigen::MatrixXd& X, int* iterations) {
+  if (A.rows() == 0) {
+    X.resize(0, B.cols());
+    return true;
+  }
+  if (dbg_env("SM_CG")) {
+    Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper> cg;
+    cg.setTolerance(1e-14);
+    cg.setMaxIterations(20000);
+    cg.compute(A);
+    X.resize(B.rows(), B.cols());
+    int its = 0;
+    for (Eigen::Index c = 0; c < B.cols(); ++c) {
+      X.col(c) = cg.solve(B.col(c));
+      its += static_cast<int>(cg.iterations());
+    }
+    if (iterations) *iterations = its;
+    return X.allFinite();
+  }
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(A);
+  if (ldlt.info() != Eigen::Success) return false;
+  X = ldlt.solve(B);
+  if (iterations) *iterations = 0;
+  return ldlt.info() == Eigen::Success && X.allFinite();
 }
 
 // Certifies X into res; if rotating onto the target broke validity of a map that was valid
@@ -288,12 +322,12 @@ Mob inverse_rotation(const Mob& r) {  // SU(2): inverse = conjugate transpose
 
 // Hyperbolic Moebius map with fixed points +-u that sends the ball point t*u to the centre
 // (the sphere automorphism x -> ((1-|a|^2)(x-a) - |x-a|^2 a)/|x-a|^2 with a = t u): points near u
-// spread out. In the frame where u is the north pole it is w -> lambda w, lambda = (1+t)/(1-t).
-Mob centering_step(const Vec3& u, double t) {
+// spread out. In the frame where u is the north pole it is w -> lambda w, lambda = (1+t)/(1-t)
+// = e^d.
+Mob centering_step(const Vec3& u, double d) {  // d: hyperbolic distance, lambda = e^d
   const Mob R = rotation_to_north(u);
-  const double lam = (1.0 + t) / (1.0 - t);
   Mob D;
-  D.a = std::sqrt(lam), D.d = 1.0 / std::sqrt(lam);
+  D.a = std::exp(0.5 * d), D.d = std::exp(-0.5 * d);
   return inverse_rotation(R) * (D * R);
 }
 
@@ -500,6 +534,7 @@ InitResult tutte_init(const TriMesh& mesh, const Points& target, const InitOptio
       if (e < best || (e == best && C.degree(v) > best_deg)) best = e, best_deg = C.degree(v), r = v;
     }
   }
+  DBG_T("conn+centre");
   const std::vector<int> link = C.link_chain(r);
   const int nb_count = static_cast<int>(link.size());
 
@@ -532,64 +567,30 @@ InitResult tutte_init(const TriMesh& mesh, const Points& target, const InitOptio
     else if (v == r) idx[v] = -1;
   // (boundary vertices keep -2; r -1)
 
-  // --- mean-value weights (per corner: tan(alpha/2)/|e|), uniform fallback per row.
+  // --- uniform (Tutte) weights: sum_j (z_i - z_j) = 0 over the neighbours j of interior i.
   if (ni > 0) {
-    std::vector<char> uniform(n, 0);
-    std::vector<double> cw(3 * static_cast<size_t>(F.rows()) * 2, 0.0);  // per corner, the two edge weights
-    for (Eigen::Index f = 0; f < F.rows(); ++f)
-      for (int k = 0; k < 3; ++k) {
-        const int i = F(f, k), j = F(f, (k + 1) % 3), l = F(f, (k + 2) % 3);
-        const Vec3 e1 = row(mesh.V, j) - row(mesh.V, i), e2 = row(mesh.V, l) - row(mesh.V, i);
-        const double n1 = e1.norm(), n2 = e2.norm();
-        const double den = n1 * n2 + e1.dot(e2);
-        const double t = den > 0 ? e1.cross(e2).norm() / den : std::numeric_limits<double>::infinity();
-        const double w1 = t / n1, w2 = t / n2;
-        cw[6 * f + 2 * k] = w1, cw[6 * f + 2 * k + 1] = w2;
-        if (!(std::isfinite(w1) && std::isfinite(w2)) || !(w1 > 0) || !(w2 > 0) || !(t < 1e8)) uniform[i] = 1;
-      }
     std::vector<Eigen::Triplet<double>> trip;
-    trip.reserve(static_cast<size_t>(7) * ni);
+    trip.reserve(static_cast<size_t>(C.nb.idx.size()) + ni);
     Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(ni, 2);
-    std::vector<double> diag(ni, 0.0);
-    for (Eigen::Index f = 0; f < F.rows(); ++f)
-      for (int k = 0; k < 3; ++k) {
-        const int i = F(f, k);
-        const int ii = idx[i];
-        if (ii < 0 || i == r) continue;
-        const int nbrs[2] = {F(f, (k + 1) % 3), F(f, (k + 2) % 3)};
-        for (int s = 0; s < 2; ++s) {
-          const int j = nbrs[s];
-          const double w = uniform[i] ? 0.5 : cw[6 * f + 2 * k + s];
-          diag[ii] += w;
-          if (idx[j] >= 0) trip.emplace_back(ii, idx[j], -w);
-          else {  // boundary (r is never a neighbour of an interior vertex)
-            rhs(ii, 0) += w * z[j].real();
-            rhs(ii, 1) += w * z[j].imag();
-          }
-        }
+    for (int v = 0; v < n; ++v) {
+      const int ii = idx[v];
+      if (ii < 0) continue;
+      trip.emplace_back(ii, ii, double(C.degree(v)));
+      for (int k = C.nb.ptr[v]; k < C.nb.ptr[v + 1]; ++k) {
+        const int j = C.nb.idx[k];
+        if (idx[j] >= 0) trip.emplace_back(ii, idx[j], -1.0);
+        else rhs(ii, 0) += z[j].real(), rhs(ii, 1) += z[j].imag();  // boundary (r is not adjacent)
       }
-    // Row scaling to unit diagonal.
-    for (auto& tr : trip) tr = Eigen::Triplet<double>(tr.row(), tr.col(), tr.value() / diag[tr.row()]);
-    for (int ii = 0; ii < ni; ++ii) {
-      trip.emplace_back(ii, ii, 1.0);
-      rhs.row(ii) /= diag[ii];
     }
     Eigen::SparseMatrix<double> A(ni, ni);
     A.setFromTriplets(trip.begin(), trip.end());
-    A.makeCompressed();
-    Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>> lu;
-    lu.compute(A);
+    DBG_T("assemble");
     Eigen::MatrixXd sol;
-    bool ok = lu.info() == Eigen::Success;
-    if (ok) {
-      sol = lu.solve(rhs);
-      ok = lu.info() == Eigen::Success && sol.allFinite();
-    }
-    if (!ok) {
+    if (!solve_spd(A, rhs, sol, nullptr)) {
       res.X = central_projection(mesh, surface_centroid(mesh));
       res.certificate = certify_sphere_map(F, res.X);
       res.success = false;
-      res.message = "tutte: the sparse LU solve failed";
+      res.message = "tutte: the sparse solve failed";
       res.time_s = seconds_since(t0);
       return res;
     }
@@ -597,6 +598,7 @@ InitResult tutte_init(const TriMesh& mesh, const Points& target, const InitOptio
       if (idx[v] >= 0) z[v] = cplx(sol(idx[v], 0), sol(idx[v], 1));
   }
 
+  DBG_T("solve");
   // --- balancing.
   const Eigen::VectorXd va = vertex_areas(mesh);
   Mob M;
@@ -620,25 +622,40 @@ InitResult tutte_init(const TriMesh& mesh, const Points& target, const InitOptio
   Vec3 cen = weighted_centroid(X, va);
   const FastCheck chk_plane = chk;
   int steps = 0;
-  for (int it = 0; it < 50 && cen.norm() > 1e-4; ++it) {
-    const double t_full = std::min(cen.norm(), 0.999);
+  const double kCentreTol = 1e-3;
+  for (int it = 0; it < 20 && cen.norm() > kCentreTol; ++it) {
+    // Line search along the direction u of the centroid: the distance d of the hyperbolic step
+    // that makes the centroid orthogonal to u (g(d) = c(d).u decreases from |c| > 0), bracketed
+    // by doubling and found by bisection; only the vertices are moved here.
     const Vec3 u = cen.normalized();
-    bool accepted = false;
-    for (int h = 0; h < 8 && !accepted; ++h) {
-      const double t = t_full / std::pow(2.0, h);
-      Mob Mt = centering_step(u, t) * M;
+    auto g = [&](double d) {
+      Mob Mt = centering_step(u, d) * M;
       Mt.normalize();
       apply_mobius(Mt, z, r, Xt);
-      const FastCheck ct = fast_check(F, Xt);
+      return weighted_centroid(Xt, va).dot(u);
+    };
+    double lo = 0, hi = 2.0 * std::atanh(std::min(cen.norm(), 0.999));
+    while (g(hi) > 0 && hi < 80) lo = hi, hi *= 2;
+    for (int k = 0; k < 40 && hi - lo > 1e-6 * hi; ++k) {
+      const double mid = 0.5 * (lo + hi);
+      (g(mid) > 0 ? lo : hi) = mid;
+    }
+    bool accepted = false;
+    for (int h = 0; h < 10 && !accepted; ++h) {  // shorten the step until it keeps the map valid
+      const double d = 0.5 * (lo + hi) / std::pow(2.0, h);
+      Mob Mt = centering_step(u, d) * M;
+      Mt.normalize();
+      apply_mobius(Mt, z, r, Xt);
       const Vec3 cnew = weighted_centroid(Xt, va);
+      if (!(cnew.norm() < cen.norm())) continue;
+      const FastCheck ct = fast_check(F, Xt);
       const bool keeps = chk.valid() ? ct.valid() : (ct.finite && ct.folds <= chk.folds);
-      if (keeps && cnew.norm() < cen.norm()) {
-        M = Mt, X.swap(Xt), chk = ct, cen = cnew, accepted = true;
-      }
+      if (keeps) M = Mt, X.swap(Xt), chk = ct, cen = cnew, accepted = true;
     }
     if (!accepted) break;
     ++steps;
   }
+  DBG_T("moebius");
   res.iterations = steps;
   {
     std::ostringstream s;
@@ -648,6 +665,7 @@ InitResult tutte_init(const TriMesh& mesh, const Points& target, const InitOptio
     res.message = s.str();
   }
   finish_rotated(res, F, X, target);
+  DBG_T("rotate+certify");
   res.success = res.certificate.valid;
   if (!res.success) describe_failure(res);
   res.time_s = seconds_since(t0);
@@ -729,7 +747,9 @@ InitResult barycentric_init(const TriMesh& mesh, const Points& target, const Ini
   res.method = InitMethod::Barycentric;
   Conn C(F, n);
 
+  DBG_T("conn");
   auto [N, S] = diameter_pair(mesh.V, C);
+  DBG_T("diameter");
   if (N == S || C.adjacent(N, S)) {  // tetrahedron: every pair adjacent
     InitResult t = tutte_init(mesh, target, options);
     t.method = InitMethod::Barycentric;
@@ -843,7 +863,7 @@ InitResult barycentric_init(const TriMesh& mesh, const Points& target, const Ini
     u[N] = 0.0, u[S] = 1.0;
   }
   // --- assemble (uniform weights, 1/2 per face occurrence of an edge).
-  auto solve_spd = [&](const std::vector<int>& index, int count, bool with_jump, bool skip_poles,
+  auto assemble_solve = [&](const std::vector<int>& index, int count, bool with_jump, bool skip_poles,
                        std::vector<double>& value, std::vector<double>* second, const std::vector<double>* second_fixed,
                        bool& ok) {
     std::vector<Eigen::Triplet<double>> trip;
@@ -872,13 +892,8 @@ InitResult barycentric_init(const TriMesh& mesh, const Points& target, const Ini
     if (count == 0) return;
     Eigen::SparseMatrix<double> A(count, count);
     A.setFromTriplets(trip.begin(), trip.end());
-    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(A);
-    if (ldlt.info() != Eigen::Success) {
-      ok = false;
-      return;
-    }
-    Eigen::MatrixXd sol = ldlt.solve(rhs);
-    if (ldlt.info() != Eigen::Success || !sol.allFinite()) {
+    Eigen::MatrixXd sol;
+    if (!solve_spd(A, rhs, sol, nullptr)) {
       ok = false;
       return;
     }
@@ -888,15 +903,16 @@ InitResult barycentric_init(const TriMesh& mesh, const Points& target, const Ini
         if (second) (*second)[v] = sol(index[v], 1);
       }
   };
+  DBG_T("setup");
   bool ok = true;
   if (annulus) {
     // One matrix for both: column 0 phi (with jumps), column 1 u. The jump only enters column 0.
     std::vector<double> ufixed = u;
-    solve_spd(pidx, np, true, true, phi, &u, &ufixed, ok);
+    assemble_solve(pidx, np, true, true, phi, &u, &ufixed, ok);
   } else {
     bool ok2 = true;
-    solve_spd(pidx, np, true, true, phi, nullptr, nullptr, ok);
-    solve_spd(uidx, nu, false, false, u, nullptr, nullptr, ok2);
+    assemble_solve(pidx, np, true, true, phi, nullptr, nullptr, ok);
+    assemble_solve(uidx, nu, false, false, u, nullptr, nullptr, ok2);
     ok = ok && ok2;
   }
   if (!ok) {
@@ -906,6 +922,7 @@ InitResult barycentric_init(const TriMesh& mesh, const Points& target, const Ini
     res.time_s = seconds_since(t0);
     return res;
   }
+  DBG_T("solve");
   const Eigen::VectorXd va = vertex_areas(mesh);
   Points X(n, 3);
   std::ostringstream msg;
@@ -968,11 +985,13 @@ InitResult barycentric_init(const TriMesh& mesh, const Points& target, const Ini
     }
     msg << "; plain Brechbuhler latitude (no pole pair at graph distance >= 3)";
   }
+  DBG_T("map");
   const FastCheck chk = fast_check(F, X);
   msg << "; min det " << chk.min_det << ", folds " << chk.folds;
   res.message = msg.str();
   res.iterations = 0;
   finish_rotated(res, F, X, target);
+  DBG_T("rotate+certify");
   res.success = res.certificate.valid;
   if (!res.success) describe_failure(res);
   res.time_s = seconds_since(t0);

@@ -1,0 +1,9 @@
+# Experiments: kernel micro-benchmarks (Google Benchmark) and the end-to-end timing command.
+# Built when SPHEREMORPH_BUILD_BENCHMARKS=ON; results are written under results/ (see results/README.md).
+find_package(benchmark CONFIG REQUIRED)
+
+add_executable(bench_kernels bench_kernels.cpp)
+target_link_libraries(bench_kernels PRIVATE sm_param benchmark::benchmark_main)
+
+add_executable(sm_time_param time_param.cpp)
+target_link_libraries(sm_time_param PRIVATE sm_pipeline)

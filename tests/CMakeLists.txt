@@ -16,4 +16,16 @@ sm_unit_test(test_problem SOURCES test_problem.cpp LIBS sm_param)
 sm_unit_test(test_shapes SOURCES test_shapes.cpp LIBS sm_mesh)
 sm_unit_test(test_certificate SOURCES test_certificate.cpp LIBS sm_certificate)
 sm_unit_test(test_init_maps SOURCES test_init_maps.cpp LIBS sm_param)
+sm_unit_test(test_ipopt SOURCES test_ipopt.cpp LIBS sm_solvers)
 sm_unit_test(test_init_maps_shared SOURCES test_init_maps_shared.cpp LIBS sm_param)
+
+# Regression over ../shared/data/meshes (label "regression"; skipped with a message when absent).
+add_executable(test_regression test_regression.cpp)
+target_link_libraries(test_regression PRIVATE sm_pipeline GTest::gtest_main)
+target_compile_definitions(test_regression PRIVATE SM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+gtest_discover_tests(test_regression PROPERTIES LABELS regression TIMEOUT 900 DISCOVERY_TIMEOUT 60)
+
+# The command-line program, run as a user would.
+sm_unit_test(test_cli SOURCES test_cli.cpp LIBS sm_mesh nlohmann_json::nlohmann_json)
+target_compile_definitions(test_cli PRIVATE SM_CLI="$<TARGET_FILE:spheremorph>")
+add_dependencies(test_cli spheremorph)

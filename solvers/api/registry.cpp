@@ -5,6 +5,9 @@
 #ifdef SM_HAVE_IPOPT
 #include "ipopt_backend.hpp"
 #endif
+#ifdef SM_HAVE_NEWTON
+#include "newton_backend.hpp"
+#endif
 
 namespace sm {
 namespace {
@@ -38,6 +41,9 @@ std::vector<BackendInfo> available_backends() {
 #ifdef SM_HAVE_IPOPT
   out.push_back(ipopt_backend_info());
 #endif
+#ifdef SM_HAVE_NEWTON
+  out.push_back(newton_backend_info());
+#endif
   return out;
 }
 
@@ -45,6 +51,9 @@ std::unique_ptr<Backend> create_backend(const std::string& name) {
   if (name == "none") return std::make_unique<NoneBackend>();
 #ifdef SM_HAVE_IPOPT
   if (name == "ipopt") return make_ipopt_backend();
+#endif
+#ifdef SM_HAVE_NEWTON
+  if (name == "newton") return make_newton_backend();
 #endif
   return nullptr;
 }

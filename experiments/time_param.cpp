@@ -1,0 +1,351 @@
+// sm_time_param: end-to-end timing of the parameterization pipeline (sm::run_param) over meshes.
+//
+//   sm_time_param [--solver ipopt] [--init auto] [--repeats N] [--time-limit S] [--max-iter N]
+//                 [--out FILE.json] [--fit] MESH...
+//
+// MESH is a mesh file (read and checked with sm::load_and_check_mesh) or a generated mesh:
+// gen:icosphere:L (icosphere of subdivision level L) or gen:bumpy:L (bumpy sphere of level L,
+// amplitude 0.3, seed 7), so the command runs without any downloaded data.
+//
+// Every mesh is run N times (--repeats, default 1). Every run's record (sm::param_stats without
+// the per-iteration trace, plus "repeat", "repeats" and "env") is appended to a JSON array, written
+// to --out after every run (so an interrupted batch keeps what it finished). A markdown table with
+// one row per mesh (times: median over the repeats) is printed to stdout.
+//
+// --fit: least-squares fit of log(time_total) and log(iterations) against log|V| over the meshes
+// whose runs converged (median time; iterations of the median run), printed as exponents
+// (time ~ c |V|^b). Meshes whose solve did not converge (time limit, failure) are listed and left
+// out of the fit, since their times are censored.
+//
+// Exit codes: 0 every mesh was run (whatever the solver's outcome); 1 usage error; 2 a mesh could
+// not be read or was refused (the others are still run); 4 the output cannot be written.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "errors.hpp"
+#include "pipeline.hpp"
+#include "shapes.hpp"
+
+namespace {
+
+using namespace sm;
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+const char* kUsage =
+    "usage: sm_time_param [--solver NAME] [--init auto|laplace|barycentric|tutte] [--repeats N]\n"
+    "                     [--time-limit S] [--max-iter N] [--out FILE.json] [--fit] MESH...\n"
+    "  MESH: a mesh file, or gen:icosphere:L / gen:bumpy:L (generated, level L)\n"
+    "  --solver      back-end (default ipopt)\n"
+    "  --init        initial map (default auto)\n"
+    "  --repeats     runs per mesh (default 1); table times are medians\n"
+    "  --time-limit  solver wall-clock limit in seconds (default 0: none)\n"
+    "  --max-iter    solver iteration limit (default: the library's)\n"
+    "  --out         JSON array of run records (without trace)\n"
+    "  --fit         fit time and iterations against |V| (log-log least squares)\n";
+
+struct Args {
+  std::string solver = "ipopt", init = "auto", out;
+  int repeats = 1;
+  int max_iter = -1;
+  double time_limit = 0;
+  bool fit = false;
+  std::vector<std::string> meshes;
+};
+
+[[noreturn]] void usage_error(const std::string& msg) {
+  std::cerr << "sm_time_param: " << msg << "\n" << kUsage;
+  std::exit(1);
+}
+
+double parse_number(const std::string& opt, const std::string& s) {
+  try {
+    size_t pos = 0;
+    const double v = std::stod(s, &pos);
+    if (pos != s.size() || !std::isfinite(v)) throw std::invalid_argument(s);
+    return v;
+  } catch (const std::exception&) {
+    usage_error(opt + " expects a number, got '" + s + "'");
+  }
+}
+
+Args parse_args(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) usage_error(arg + " expects a value");
+      return argv[++i];
+    };
+    if (arg == "-h" || arg == "--help") {
+      std::cout << kUsage;
+      std::exit(0);
+    } else if (arg == "--solver") {
+      a.solver = value();
+    } else if (arg == "--init") {
+      a.init = value();
+    } else if (arg == "--repeats") {
+      const double r = parse_number(arg, value());
+      if (r < 1 || r != std::floor(r)) usage_error("--repeats expects a positive integer");
+      a.repeats = static_cast<int>(r);
+    } else if (arg == "--max-iter") {
+      const double r = parse_number(arg, value());
+      if (r < 1 || r != std::floor(r)) usage_error("--max-iter expects a positive integer");
+      a.max_iter = static_cast<int>(r);
+    } else if (arg == "--time-limit") {
+      a.time_limit = parse_number(arg, value());
+      if (a.time_limit < 0) usage_error("--time-limit must be >= 0");
+    } else if (arg == "--out") {
+      a.out = value();
+    } else if (arg == "--fit") {
+      a.fit = true;
+    } else if (arg.size() > 1 && arg[0] == '-') {
+      usage_error("unknown option " + arg);
+    } else {
+      a.meshes.push_back(arg);
+    }
+  }
+  if (a.meshes.empty()) usage_error("no MESH given");
+  return a;
+}
+
+/// Reads a mesh file, or generates gen:icosphere:L / gen:bumpy:L, and checks it like a file.
+LoadedMesh load_mesh(const std::string& spec) {
+  if (spec.rfind("gen:", 0) != 0) return load_and_check_mesh(spec);
+  const auto colon = spec.find(':', 4);
+  if (colon == std::string::npos) throw InputError(spec + ": expected gen:icosphere:L or gen:bumpy:L");
+  const std::string kind = spec.substr(4, colon - 4), level_s = spec.substr(colon + 1);
+  int level = -1;
+  try {
+    size_t pos = 0;
+    level = std::stoi(level_s, &pos);
+    if (pos != level_s.size()) level = -1;
+  } catch (const std::exception&) {
+    level = -1;
+  }
+  if (level < 0 || level > 8) throw InputError(spec + ": level must be an integer in 0..8");
+  LoadedMesh lm;
+  if (kind == "icosphere") lm.mesh = shapes::icosphere(level);
+  else if (kind == "bumpy") lm.mesh = shapes::bumpy_sphere(level, 0.3, 7u);
+  else throw InputError(spec + ": unknown generator '" + kind + "' (icosphere, bumpy)");
+  check_mesh_or_throw(lm.mesh, spec, &lm.topology, &lm.reoriented_faces);
+  return lm;
+}
+
+std::string display_name(const std::string& spec) {
+  if (spec.rfind("gen:", 0) == 0) return spec;
+  return fs::path(spec).stem().string();
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+struct MeshSummary {
+  std::string name;
+  int V = 0, F = 0;
+  std::string init;        // method used (for auto: what it fell to)
+  int init_iterations = 0;
+  std::string iterations;  // "44" or "44-46" when the repeats differ
+  int median_iterations = 0;
+  double t_init = 0, t_solve = 0, t_total = 0;  // medians
+  double objective = 0;
+  bool valid = false;
+  bool converged = false;
+  std::string status;
+};
+
+/// Least squares y = a + b x; returns (b, a, r^2).
+struct Fit {
+  double slope = NAN, intercept = NAN, r2 = NAN;
+  int n = 0;
+};
+Fit fit_line(const std::vector<double>& x, const std::vector<double>& y) {
+  Fit f;
+  f.n = static_cast<int>(x.size());
+  if (f.n < 2) return f;
+  double mx = 0, my = 0;
+  for (int i = 0; i < f.n; ++i) mx += x[i], my += y[i];
+  mx /= f.n, my /= f.n;
+  double sxx = 0, sxy = 0, syy = 0;
+  for (int i = 0; i < f.n; ++i) {
+    sxx += (x[i] - mx) * (x[i] - mx);
+    sxy += (x[i] - mx) * (y[i] - my);
+    syy += (y[i] - my) * (y[i] - my);
+  }
+  if (sxx <= 0) return f;
+  f.slope = sxy / sxx;
+  f.intercept = my - f.slope * mx;
+  f.r2 = syy > 0 ? (sxy * sxy) / (sxx * syy) : 1.0;
+  return f;
+}
+
+std::string fmt(const char* format, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), format, v);
+  return buf;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Args a = parse_args(argc, argv);
+
+  ParamRequest req;
+  try {
+    req.init = parse_init_method(a.init);
+  } catch (const std::invalid_argument& e) {
+    usage_error(e.what());
+  }
+  req.solver = a.solver;
+  req.solver_options.time_limit_s = a.time_limit;
+  if (a.max_iter > 0) req.solver_options.max_iterations = a.max_iter;
+  req.solver_options.keep_trace = false;  // not written; keeps memory and files small
+
+  if (!a.out.empty()) {
+    const fs::path dir = fs::path(a.out).parent_path();
+    std::error_code ec;
+    if (!dir.empty()) fs::create_directories(dir, ec);
+    if (!dir.empty() && !fs::is_directory(dir)) {
+      std::cerr << "sm_time_param: " << a.out << ": cannot create directory " << dir.string() << "\n";
+      return 4;
+    }
+  }
+
+  const char* omp_wait = std::getenv("OMP_WAIT_POLICY");
+  const char* omp_threads = std::getenv("OMP_NUM_THREADS");
+  const nlohmann::json env = {{"OMP_WAIT_POLICY", omp_wait ? omp_wait : ""},
+                              {"OMP_NUM_THREADS", omp_threads ? omp_threads : ""}};
+
+  nlohmann::json records = nlohmann::json::array();
+  std::vector<MeshSummary> table;
+  bool bad_input = false;
+
+  for (const std::string& spec : a.meshes) {
+    LoadedMesh lm;
+    double t_load = 0;
+    try {
+      const auto t0 = Clock::now();
+      lm = load_mesh(spec);
+      t_load = seconds_since(t0);
+    } catch (const std::exception& e) {
+      std::cerr << "sm_time_param: " << e.what() << "\n";
+      bad_input = true;
+      continue;
+    }
+    MeshSummary ms;
+    ms.name = display_name(spec);
+    ms.V = lm.mesh.num_vertices();
+    ms.F = lm.mesh.num_faces();
+    std::vector<double> t_init, t_solve, t_total;
+    std::vector<int> iters;
+    std::vector<ParamRun> runs;
+    for (int r = 0; r < a.repeats; ++r) {
+      ParamRun run;
+      try {
+        run = run_param(lm.mesh, req);
+      } catch (const std::invalid_argument& e) {
+        usage_error(e.what());
+      }
+      nlohmann::json rec = param_stats(lm, spec, req, run, t_load);
+      rec.erase("trace");
+      rec.erase("trace_columns");
+      rec["repeat"] = r;
+      rec["repeats"] = a.repeats;
+      rec["env"] = env;
+      records.push_back(std::move(rec));
+      if (!a.out.empty()) {
+        try {
+          write_json_file(a.out, records);
+        } catch (const std::exception& e) {
+          std::cerr << "sm_time_param: " << e.what() << "\n";
+          return 4;
+        }
+      }
+      std::cerr << "sm_time_param: " << ms.name << " run " << (r + 1) << "/" << a.repeats << ": |V|=" << ms.V
+                << " init " << to_string(run.init.method) << " (" << run.init.iterations << " it) solver "
+                << run.solve.backend << " " << to_string(run.solve.status) << ", " << run.solve.iterations
+                << " it, total " << fmt("%.3f", run.time_total_s) << " s, valid " << (run.valid ? "yes" : "NO")
+                << "\n";
+      t_init.push_back(run.time_init_s);
+      t_solve.push_back(run.time_solve_s);
+      t_total.push_back(run.time_total_s);
+      iters.push_back(run.solve.iterations);
+      runs.push_back(std::move(run));
+    }
+    ms.t_init = median(t_init);
+    ms.t_solve = median(t_solve);
+    ms.t_total = median(t_total);
+    // The run whose total time is the (lower) median gives the other columns.
+    std::vector<size_t> order(runs.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::sort(order.begin(), order.end(), [&](size_t i, size_t j) { return t_total[i] < t_total[j]; });
+    const ParamRun& mr = runs[order[(order.size() - 1) / 2]];
+    ms.init = to_string(mr.init.method);
+    ms.init_iterations = mr.init.iterations;
+    ms.median_iterations = mr.solve.iterations;
+    const int imin = *std::min_element(iters.begin(), iters.end()), imax = *std::max_element(iters.begin(), iters.end());
+    ms.iterations = imin == imax ? std::to_string(imin) : std::to_string(imin) + "-" + std::to_string(imax);
+    ms.objective = mr.solve.final_objective;
+    ms.valid = std::all_of(runs.begin(), runs.end(), [](const ParamRun& r) { return r.valid; });
+    ms.converged = std::all_of(runs.begin(), runs.end(), [](const ParamRun& r) { return r.succeeded(); });
+    ms.status = to_string(mr.solve.status);
+    table.push_back(ms);
+  }
+
+  std::cout << "| mesh | V | F | init | init it | solver | iterations | time_init_s | time_solve_s | time_total_s | "
+               "objective | valid | status |\n"
+            << "|---|---:|---:|---|---:|---|---:|---:|---:|---:|---:|---|---|\n";
+  for (const MeshSummary& m : table)
+    std::cout << "| " << m.name << " | " << m.V << " | " << m.F << " | " << m.init << " | " << m.init_iterations
+              << " | " << a.solver << " | " << m.iterations << " | " << fmt("%.3f", m.t_init) << " | "
+              << fmt("%.3f", m.t_solve) << " | " << fmt("%.3f", m.t_total) << " | " << fmt("%.6g", m.objective)
+              << " | " << (m.valid ? "yes" : "NO") << " | " << m.status << " |\n";
+  if (a.repeats > 1) std::cout << "\nTimes are medians over " << a.repeats << " runs per mesh.\n";
+
+  if (a.fit) {
+    std::vector<double> lv, lt, li, ltpi;
+    std::vector<std::string> left_out;
+    for (const MeshSummary& m : table) {
+      if (!m.converged || m.median_iterations < 1 || m.t_total <= 0) {
+        left_out.push_back(m.name + " (" + m.status + ")");
+        continue;
+      }
+      lv.push_back(std::log(static_cast<double>(m.V)));
+      lt.push_back(std::log(m.t_total));
+      li.push_back(std::log(static_cast<double>(m.median_iterations)));
+      ltpi.push_back(std::log(m.t_solve / m.median_iterations));
+    }
+    const Fit ft = fit_line(lv, lt), fi = fit_line(lv, li), fp = fit_line(lv, ltpi);
+    std::cout << "\nLog-log least-squares fit against |V| over " << ft.n << " converged mesh(es)";
+    if (!left_out.empty()) {
+      std::cout << "; left out (not converged, censored):";
+      for (const auto& s : left_out) std::cout << " " << s;
+    }
+    std::cout << "\n";
+    if (ft.n < 2) {
+      std::cout << "  (need at least two converged meshes of different size)\n";
+    } else {
+      std::cout << "  time_total_s   ~ " << fmt("%.3g", std::exp(ft.intercept)) << " * |V|^" << fmt("%.3f", ft.slope)
+                << "   (r^2 = " << fmt("%.3f", ft.r2) << ")\n"
+                << "  iterations     ~ " << fmt("%.3g", std::exp(fi.intercept)) << " * |V|^" << fmt("%.3f", fi.slope)
+                << "   (r^2 = " << fmt("%.3f", fi.r2) << ")\n"
+                << "  solve s / iter ~ " << fmt("%.3g", std::exp(fp.intercept)) << " * |V|^" << fmt("%.3f", fp.slope)
+                << "   (r^2 = " << fmt("%.3f", fp.r2) << ")\n"
+                << "  (paper: time ~ O(|V|^2))\n";
+    }
+  }
+  return bad_input ? 2 : 0;
+}

@@ -1,0 +1,132 @@
+// The command line as a user meets it: exit codes, refusals without output files, the stats record.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "mesh_io.hpp"
+#include "shapes.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace sm;
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("sm_test_cli_" + std::to_string(::getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir_);
+    TriMesh bumpy = shapes::bumpy_sphere(2, 0.3, 3);
+    write_mesh(p("bumpy.off"), bumpy);
+    TriMesh tube = shapes::bent_tube(30, 8, 8.0, 0.3, 4.0);
+    write_mesh(p("tube.obj"), tube);
+    std::ofstream(p("open.off")) << "OFF\n4 3 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n";
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string p(const std::string& name) const { return (dir_ / name).string(); }
+  // Runs spheremorph with args; returns its exit code; stdout+stderr in out_.
+  int run(const std::string& args) {
+    const std::string log = p("log.txt");
+    const std::string cmd = std::string(SM_CLI) + " " + args + " > " + log + " 2>&1";
+    const int st = std::system(cmd.c_str());
+    std::ifstream in(log);
+    out_.assign(std::istreambuf_iterator<char>(in), {});
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  }
+  fs::path dir_;
+  std::string out_;
+};
+
+TEST_F(Cli, HelpForEverySubcommand) {
+  EXPECT_EQ(run("--help"), 0);
+  EXPECT_NE(out_.find("Exit codes"), std::string::npos);
+  for (const char* sub : {"param", "check", "info", "solvers"}) EXPECT_EQ(run(std::string(sub) + " --help"), 0) << sub;
+  EXPECT_EQ(run(""), 1);
+  EXPECT_EQ(run("frobnicate"), 1);
+}
+
+TEST_F(Cli, InfoAcceptsAndRefuses) {
+  EXPECT_EQ(run("info " + p("bumpy.off")), 0) << out_;
+  EXPECT_NE(out_.find("accepted              yes"), std::string::npos) << out_;
+  EXPECT_EQ(run("info " + p("open.off")), 2);
+  EXPECT_NE(out_.find("boundary edge"), std::string::npos) << out_;
+  EXPECT_EQ(run("info --json " + p("bumpy.off")), 0);
+  EXPECT_EQ(nlohmann::json::parse(out_)["genus"], 0);
+}
+
+TEST_F(Cli, ParamWritesCertifiedMapAndStats) {
+  ASSERT_EQ(run("param " + p("bumpy.off") + " -o " + p("s.obj") + " --stats " + p("s.json")), 0) << out_;
+  ASSERT_TRUE(fs::exists(p("s.obj")));
+  EXPECT_EQ(run("check " + p("bumpy.off") + " " + p("s.obj")), 0) << out_;
+  EXPECT_NE(out_.find("VALID"), std::string::npos);
+  std::ifstream in(p("s.json"));
+  const nlohmann::json j = nlohmann::json::parse(in);
+  for (const char* k : {"vertices", "faces", "constraints", "init", "solver", "iterations", "time_init_s", "time_solve_s",
+                        "time_total_s", "objective", "valid", "flipped_faces", "min_det", "status", "solver_status",
+                        "solver_message", "solver_options", "identity", "end_state"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_EQ(j["valid"], true);
+  EXPECT_EQ(j["flipped_faces"], 0);
+  EXPECT_EQ(j["constraints"].get<int>(), j["vertices"].get<int>() + j["faces"].get<int>());
+  EXPECT_EQ(j["solver"], "ipopt");
+  EXPECT_TRUE(j["identity"].contains("revision"));
+  // Same vertex order and faces as the input.
+  TriMesh in_mesh = read_mesh(p("bumpy.off")), out_mesh = read_mesh(p("s.obj"));
+  EXPECT_EQ(in_mesh.F, out_mesh.F);
+  EXPECT_EQ(in_mesh.V.rows(), out_mesh.V.rows());
+}
+
+TEST_F(Cli, PaperConstraintsCountAndSolverNone) {
+  ASSERT_EQ(run("param " + p("bumpy.off") + " -o " + p("s.ply") + " --solver none --constraints paper --stats " + p("s.json")),
+            0) << out_;
+  std::ifstream in(p("s.json"));
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["constraints"].get<int>(), j["vertices"].get<int>() + 3 * j["faces"].get<int>());
+  EXPECT_EQ(j["status"], "not_run");
+  EXPECT_EQ(run("check " + p("bumpy.off") + " " + p("s.ply")), 0) << out_;
+}
+
+TEST_F(Cli, BadInputGetsCode2AndNoOutput) {
+  EXPECT_EQ(run("param " + p("open.off") + " -o " + p("x.obj") + " --stats " + p("x.json")), 2);
+  EXPECT_NE(out_.find(p("open.off")), std::string::npos) << "message must name the file: " << out_;
+  EXPECT_FALSE(fs::exists(p("x.obj")));
+  EXPECT_FALSE(fs::exists(p("x.json")));
+  EXPECT_EQ(run("param " + p("missing.off") + " -o " + p("x.obj")), 2);
+  EXPECT_FALSE(fs::exists(p("x.obj")));
+}
+
+TEST_F(Cli, UsageAndOutputErrors) {
+  EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("x.xyz")), 1);
+  EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("x.obj") + " --solver no-such"), 1);
+  EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("x.obj") + " --ipopt-option nonsense"), 1);
+  EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("no/dir/x.obj")), 4);
+  EXPECT_FALSE(fs::exists(p("x.obj")));
+}
+
+TEST_F(Cli, LaplaceThatCannotUnfoldFailsWithoutOutput) {
+  EXPECT_EQ(run("param " + p("tube.obj") + " -o " + p("t.obj") + " --init laplace --laplace-max-iter 1"), 3) << out_;
+  EXPECT_FALSE(fs::exists(p("t.obj")));
+  // auto falls back to tutte and succeeds.
+  EXPECT_EQ(run("param " + p("tube.obj") + " -o " + p("t.obj") + " --laplace-max-iter 1 --stats " + p("t.json")), 0) << out_;
+  std::ifstream in(p("t.json"));
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["init"], "tutte");
+  EXPECT_EQ(j["init_attempts"].size(), 2u);
+}
+
+TEST_F(Cli, CheckRejectsAFoldedMap) {
+  TriMesh m = read_mesh(p("bumpy.off"));
+  TriMesh sphere = m;
+  for (int i = 0; i < sphere.num_vertices(); ++i) sphere.V.row(i).normalize();
+  sphere.V.col(0) *= -1;  // mirrored: every face negative
+  write_mesh(p("mirror.obj"), sphere);
+  EXPECT_EQ(run("check " + p("bumpy.off") + " " + p("mirror.obj")), 3);
+  EXPECT_NE(out_.find("NOT VALID"), std::string::npos) << out_;
+}
+
+}  // namespace

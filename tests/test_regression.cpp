@@ -1,0 +1,87 @@
+// Regression over the real meshes in ../shared/data/meshes (CI and developer machines have it; a
+// fresh clone does not: then every test here is skipped with a message saying so). Every mesh is
+// mapped with the defaults (--init auto --solver ipopt) and with --init barycentric, and the
+// result must be a certified-valid map. A wall-clock limit per solve (SM_REGRESSION_TIME_LIMIT,
+// seconds, default 30) keeps CI bounded; a solve stopped by it must still end on a certified map.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+
+#include "pipeline.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace sm;
+
+const fs::path kSharedDir = fs::path(SM_SOURCE_DIR) / ".." / "shared" / "data" / "meshes";
+
+std::vector<std::string> shared_meshes() {
+  std::vector<std::string> out;
+  std::error_code ec;
+  if (!fs::is_directory(kSharedDir, ec)) return out;
+  for (const auto& e : fs::directory_iterator(kSharedDir)) {
+    const std::string ext = e.path().extension().string();
+    if (ext == ".obj" || ext == ".off" || ext == ".ply" || ext == ".stl") out.push_back(e.path().filename().string());
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+TEST(SharedMeshes, FolderPresent) {
+  if (shared_meshes().empty())
+    GTEST_SKIP() << "SKIPPED: " << kSharedDir << " is absent or empty: the regression over the shared meshes did not run";
+  SUCCEED() << shared_meshes().size() << " shared meshes";
+}
+
+struct Case {
+  std::string mesh;
+  InitMethod init;
+};
+
+std::vector<Case> cases() {
+  std::vector<Case> c;
+  for (const auto& m : shared_meshes())
+    for (InitMethod i : {InitMethod::Auto, InitMethod::Barycentric}) c.push_back({m, i});
+  return c;
+}
+
+class SharedMeshRegression : public ::testing::TestWithParam<Case> {};
+
+TEST_P(SharedMeshRegression, CertifiedValidMap) {
+  const Case& c = GetParam();
+  const std::string path = (kSharedDir / c.mesh).string();
+  LoadedMesh lm = load_and_check_mesh(path);
+  ParamRequest req;
+  req.init = c.init;
+  req.solver = "ipopt";
+  const char* limit = std::getenv("SM_REGRESSION_TIME_LIMIT");
+  req.solver_options.time_limit_s = limit ? std::atof(limit) : 30.0;
+  const ParamRun run = run_param(lm.mesh, req);
+  std::cout << c.mesh << " V=" << lm.mesh.num_vertices() << " init=" << to_string(run.init.method)
+            << " init_ok=" << run.init.success << " init_it=" << run.init.iterations
+            << " status=" << to_string(run.solve.status) << " end=" << to_string(run.solve.end_state)
+            << " it=" << run.solve.iterations << " time=" << run.time_total_s << "s objective=" << run.solve.final_objective
+            << " min_det=" << run.solve.certificate.min_det << "\n";
+  EXPECT_TRUE(run.init.success) << "initial map not valid: " << run.init.message;
+  ASSERT_TRUE(run.valid) << run.solve.message << "\n" << run.solve.certificate.report();
+  // Independent re-check of the returned map.
+  const Certificate again = certify_sphere_map(lm.mesh.F, run.solve.X);
+  EXPECT_TRUE(again.valid) << again.report();
+  EXPECT_EQ(again.flipped_faces, 0);
+  EXPECT_GT(again.min_det, 0);
+}
+
+std::string case_name(const ::testing::TestParamInfo<Case>& info) {
+  std::string s = info.param.mesh + "_" + to_string(info.param.init);
+  for (char& ch : s)
+    if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+  return s;
+}
+
+INSTANTIATE_TEST_SUITE_P(Shared, SharedMeshRegression, ::testing::ValuesIn(cases()), case_name);
+GTEST_ALLOW_UNINSTANTIATED_PARAMETERIZED_TEST(SharedMeshRegression);
+
+}  // namespace
