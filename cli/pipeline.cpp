@@ -63,7 +63,9 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& req) {
   run.constraints = problem.num_constraints();
   run.eps = problem.eps();
 
-  run.init = initial_map(mesh, run.target, req.init, req.init_options);
+  InitOptions init_options = req.init_options;
+  init_options.laplace_min_det_fraction = req.eps_fraction;
+  run.init = initial_map(mesh, run.target, req.init, init_options);
   run.time_init_s = since(t0);
   const auto t1 = Clock::now();
   if (!run.init.success) {

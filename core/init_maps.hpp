@@ -28,7 +28,9 @@ InitMethod parse_init_method(const std::string& s);
 struct InitOptions {
   int laplace_max_iterations = 5000;  ///< cap of the smoothing loop
   int laplace_stall_iterations = 500; ///< give up when the fold count has not improved for this long
-  int laplace_extra_iterations = 20;  ///< smoothing steps after unfolding, to move away from det = 0
+  int laplace_extra_iterations = 20;  ///< at most this many smoothing steps after unfolding, taken
+                                      ///< only while min det is below laplace_min_det_fraction
+  double laplace_min_det_fraction = 1e-3;  ///< of the mean face's det 8 pi/|F| (the default eps)
 };
 
 struct InitResult {

@@ -27,6 +27,7 @@ struct Shape {
 const std::vector<Shape>& shapes_under_test() {
   static const std::vector<Shape> s = {
       {"octahedron", shapes::octahedron(), true},
+      {"icosahedron", shapes::icosphere(0), true},
       {"icosphere3", shapes::icosphere(3), true},
       {"bumpy_sphere", shapes::bumpy_sphere(3, 0.3, 7u), true},
       {"bent_tube", shapes::bent_tube(48, 16, 8.0, 0.5, 3.0), false},
@@ -46,7 +47,7 @@ void expect_valid(const InitResult& r, const TriMesh& m, const std::string& what
   EXPECT_TRUE(r.success) << r.message << "\n" << r.certificate.report();
   EXPECT_TRUE(r.certificate.valid);
   EXPECT_EQ(r.certificate.flipped_faces, 0);
-  EXPECT_GT(r.certificate.min_det, 0);
+  EXPECT_EQ(r.certificate.degenerate_faces, 0);
   EXPECT_NEAR(r.certificate.cover, 1.0, 1e-6);
   // The certificate is the one of the returned X.
   const Certificate c = certify_sphere_map(m.F, r.X);
@@ -142,7 +143,9 @@ TEST(InitMaps, LaplaceStallStops) {
   o.laplace_max_iterations = 1000000;  // only the stall (or collapse/work budget) test can stop it
   o.laplace_stall_iterations = 20;
   const InitResult r = laplace_init(m, target_of(m), o);
-  if (!r.success) EXPECT_NE(r.message.find("did not unfold"), std::string::npos) << r.message;
+  if (!r.success) {
+    EXPECT_NE(r.message.find("did not unfold"), std::string::npos) << r.message;
+  }
   EXPECT_LT(r.time_s, 30.0);
 }
 
@@ -228,7 +231,9 @@ TEST(InitMaps, LargeMeshIsFast) {
     std::printf("  %-12s V=%d  iterations=%d  time=%.3f s  min det=%.3g\n", to_string(meth), m.num_vertices(),
                 r.iterations, r.time_s, r.certificate.min_det);
 #ifdef NDEBUG
-    if (meth != InitMethod::Laplace) EXPECT_LT(r.time_s, 2.0) << to_string(meth);
+    if (meth != InitMethod::Laplace) {
+      EXPECT_LT(r.time_s, 2.0) << to_string(meth);
+    }
 #endif
   }
 }

@@ -56,8 +56,9 @@ TEST(InitMapsShared, EveryMethodOnEverySharedMesh) {
       }
       EXPECT_EQ(r.success, r.certificate.valid);
       EXPECT_EQ(r.X.rows(), mesh.V.rows());
-      if (m == InitMethod::Tutte || m == InitMethod::Auto || m == InitMethod::Barycentric)
+      if (m != InitMethod::Laplace) {
         EXPECT_TRUE(r.success) << p.filename() << " " << to_string(m) << ": " << r.message;
+      }
     }
     std::fflush(stdout);
   }
