@@ -5,7 +5,7 @@
 // Objective  (eq. 8, as a minimisation; the paper's "minimise sum v0.v" has the wrong sign)
 //              f(x) = sum_i (1 - v_i^0 . v_i)      (= 1/2 sum |v_i - v_i^0|^2 on the sphere)
 //            with v_i^0 the central projection of the mesh about its area centroid (eq. 7).
-//            See ObjectiveForm for how it is stated off the sphere (default: the quadratic form).
+//            See ObjectiveForm for how it is stated off the sphere (default: linear, the paper's).
 // Sphere     (eq. 9)  c_i(x) = |v_i|^2 = 1,   i = 0..n-1.
 // Orientation (eq. 10) for every face (a, b, c), counter-clockwise seen from outside:
 //              d_f(x) = det(v_a, v_b, v_c) = v_a . (v_b x v_c) >= eps.

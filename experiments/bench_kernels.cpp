@@ -10,7 +10,8 @@
 // The initial maps run on a star-shaped bumpy sphere of the same levels.
 //
 // Counters: items_per_second counts faces (items = iterations x |F|); V and F are the mesh sizes;
-// the complexity fit (BigO / RMS rows) is against N = |V|.
+// the complexity fit (BigO / RMS rows) is against N = |V| (O(N) for the kernels and the
+// certificate; best-fitting class for the initial maps).
 #include <benchmark/benchmark.h>
 
 #include <map>
@@ -228,6 +229,14 @@ void SlowLevels(benchmark::internal::Benchmark* b) {
   b->Unit(benchmark::kMillisecond);
 }
 
+/// The initial maps solve sparse linear systems (Tutte, barycentric), which are not O(N): let the
+/// library pick the best-fitting complexity class; at least 2 s per level so level 6 runs > 1 time.
+void InitLevels(benchmark::internal::Benchmark* b) {
+  SlowLevels(b);
+  b->Complexity(benchmark::oAuto);
+  b->MinTime(2.0);
+}
+
 BENCHMARK(BM_Objective)->Apply(Levels);
 BENCHMARK(BM_ObjectiveGradient)->Apply(Levels);
 BENCHMARK(BM_FaceDets)->Apply(Levels);
@@ -238,8 +247,8 @@ BENCHMARK_CAPTURE(BM_JacobianValues, paper, ConstraintMode::Paper)->Apply(Levels
 BENCHMARK_CAPTURE(BM_HessianValues, per_face, ConstraintMode::PerFace)->Apply(Levels);
 BENCHMARK_CAPTURE(BM_HessianValues, paper, ConstraintMode::Paper)->Apply(Levels);
 BENCHMARK(BM_CertifySphereMap)->Apply(SlowLevels);
-BENCHMARK_CAPTURE(BM_InitialMap, laplace, InitMethod::Laplace)->Apply(SlowLevels);
-BENCHMARK_CAPTURE(BM_InitialMap, tutte, InitMethod::Tutte)->Apply(SlowLevels);
-BENCHMARK_CAPTURE(BM_InitialMap, barycentric, InitMethod::Barycentric)->Apply(SlowLevels);
+BENCHMARK_CAPTURE(BM_InitialMap, laplace, InitMethod::Laplace)->Apply(InitLevels);
+BENCHMARK_CAPTURE(BM_InitialMap, tutte, InitMethod::Tutte)->Apply(InitLevels);
+BENCHMARK_CAPTURE(BM_InitialMap, barycentric, InitMethod::Barycentric)->Apply(InitLevels);
 
 }  // namespace

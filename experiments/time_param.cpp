@@ -1,16 +1,20 @@
 // sm_time_param: end-to-end timing of the parameterization pipeline (sm::run_param) over meshes.
 //
 //   sm_time_param [--solver ipopt] [--init auto] [--repeats N] [--time-limit S] [--max-iter N]
-//                 [--out FILE.json] [--fit] MESH...
+//                 [--out FILE.json [--append]] [--fit] MESH...
+//   sm_time_param --report FILE.json [--fit]
 //
 // MESH is a mesh file (read and checked with sm::load_and_check_mesh) or a generated mesh:
 // gen:icosphere:L (icosphere of subdivision level L) or gen:bumpy:L (bumpy sphere of level L,
 // amplitude 0.3, seed 7), so the command runs without any downloaded data.
 //
 // Every mesh is run N times (--repeats, default 1). Every run's record (sm::param_stats without
-// the per-iteration trace, plus "repeat", "repeats" and "env") is appended to a JSON array, written
+// the per-iteration trace, plus "repeat", "repeats", "env" and "load_average_before") is appended to a JSON array, written
 // to --out after every run (so an interrupted batch keeps what it finished). A markdown table with
-// one row per mesh (times: median over the repeats) is printed to stdout.
+// one row per mesh (times: median over the repeats) is printed to stdout. With --append the records
+// already in --out are kept and the new ones added (e.g. the large meshes with fewer repeats); the
+// table and the fit then cover every record in the file. --report FILE prints the table (and --fit)
+// of an existing records file without running anything.
 //
 // --fit: least-squares fit of log(time_total) and log(iterations) against log|V| over the meshes
 // whose runs converged (median time; iterations of the median run), printed as exponents
@@ -25,6 +29,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <sstream>
 #include <string>
@@ -44,7 +49,8 @@ double seconds_since(Clock::time_point t) { return std::chrono::duration<double>
 
 const char* kUsage =
     "usage: sm_time_param [--solver NAME] [--init auto|laplace|barycentric|tutte] [--repeats N]\n"
-    "                     [--time-limit S] [--max-iter N] [--out FILE.json] [--fit] MESH...\n"
+    "                     [--time-limit S] [--max-iter N] [--out FILE.json [--append]] [--fit] MESH...\n"
+    "       sm_time_param --report FILE.json [--fit]\n"
     "  MESH: a mesh file, or gen:icosphere:L / gen:bumpy:L (generated, level L)\n"
     "  --solver      back-end (default ipopt)\n"
     "  --init        initial map (default auto)\n"
@@ -52,6 +58,8 @@ const char* kUsage =
     "  --time-limit  solver wall-clock limit in seconds (default 0: none)\n"
     "  --max-iter    solver iteration limit (default: the library's)\n"
     "  --out         JSON array of run records (without trace)\n"
+    "  --append      add to the records already in --out (table and fit cover them all)\n"
+    "  --report      print the table (and --fit) of an existing records file; runs nothing\n"
     "  --fit         fit time and iterations against |V| (log-log least squares)\n";
 
 struct Args {
@@ -59,7 +67,8 @@ struct Args {
   int repeats = 1;
   int max_iter = -1;
   double time_limit = 0;
-  bool fit = false;
+  bool fit = false, append = false;
+  std::string report;
   std::vector<std::string> meshes;
 };
 
@@ -109,13 +118,16 @@ Args parse_args(int argc, char** argv) {
       a.out = value();
     } else if (arg == "--fit") {
       a.fit = true;
+    } else if (arg == "--append") {
+      a.append = true;
+    } else if (arg == "--report") {
+      a.report = value();
     } else if (arg.size() > 1 && arg[0] == '-') {
       usage_error("unknown option " + arg);
     } else {
       a.meshes.push_back(arg);
     }
   }
-  if (a.meshes.empty()) usage_error("no MESH given");
   return a;
 }
 
@@ -156,6 +168,7 @@ double median(std::vector<double> v) {
 struct MeshSummary {
   std::string name;
   int V = 0, F = 0;
+  int runs = 0;
   std::string init;        // method used (for auto: what it fell to)
   int init_iterations = 0;
   std::string iterations;  // "44" or "44-46" when the repeats differ
@@ -165,7 +178,56 @@ struct MeshSummary {
   bool valid = false;
   bool converged = false;
   std::string status;
+  std::string solver;
 };
+
+/// One row per input (in order of first appearance) from run records (param_stats objects).
+std::vector<MeshSummary> summarise(const nlohmann::json& records) {
+  std::vector<std::string> inputs;
+  for (const auto& r : records) {
+    const std::string in = r.at("input").get<std::string>();
+    if (std::find(inputs.begin(), inputs.end(), in) == inputs.end()) inputs.push_back(in);
+  }
+  std::vector<MeshSummary> table;
+  for (const std::string& in : inputs) {
+    std::vector<const nlohmann::json*> g;
+    for (const auto& r : records)
+      if (r.at("input").get<std::string>() == in) g.push_back(&r);
+    std::vector<double> t_init, t_solve, t_total;
+    std::vector<int> iters;
+    for (const auto* r : g) {
+      t_init.push_back(r->at("time_init_s").get<double>());
+      t_solve.push_back(r->at("time_solve_s").get<double>());
+      t_total.push_back(r->at("time_total_s").get<double>());
+      iters.push_back(r->at("iterations").get<int>());
+    }
+    MeshSummary ms;
+    ms.name = display_name(in);
+    ms.runs = static_cast<int>(g.size());
+    ms.t_init = median(t_init);
+    ms.t_solve = median(t_solve);
+    ms.t_total = median(t_total);
+    // The run whose total time is the (lower) median gives the other columns.
+    std::vector<size_t> order(g.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::sort(order.begin(), order.end(), [&](size_t i, size_t j) { return t_total[i] < t_total[j]; });
+    const nlohmann::json& mr = *g[order[(order.size() - 1) / 2]];
+    ms.V = mr.at("vertices").get<int>();
+    ms.F = mr.at("faces").get<int>();
+    ms.init = mr.at("init").get<std::string>();
+    ms.init_iterations = mr.at("init_iterations").get<int>();
+    ms.median_iterations = mr.at("iterations").get<int>();
+    const int imin = *std::min_element(iters.begin(), iters.end()), imax = *std::max_element(iters.begin(), iters.end());
+    ms.iterations = imin == imax ? std::to_string(imin) : std::to_string(imin) + "-" + std::to_string(imax);
+    ms.objective = mr.at("objective").get<double>();
+    ms.valid = std::all_of(g.begin(), g.end(), [](const nlohmann::json* r) { return r->at("valid").get<bool>(); });
+    ms.converged = std::all_of(g.begin(), g.end(), [](const nlohmann::json* r) { return r->at("succeeded").get<bool>(); });
+    ms.status = mr.at("status").get<std::string>();
+    ms.solver = mr.at("solver").get<std::string>();
+    table.push_back(ms);
+  }
+  return table;
+}
 
 /// Least squares y = a + b x; returns (b, a, r^2).
 struct Fit {
@@ -198,10 +260,90 @@ std::string fmt(const char* format, double v) {
   return buf;
 }
 
+void print_table(const std::vector<MeshSummary>& table) {
+  std::cout << "| mesh | V | F | init | init it | solver | iterations | time_init_s | time_solve_s | time_total_s | "
+               "objective | valid | status | runs |\n"
+            << "|---|---:|---:|---|---:|---|---:|---:|---:|---:|---:|---|---|---:|\n";
+  for (const MeshSummary& m : table)
+    std::cout << "| " << m.name << " | " << m.V << " | " << m.F << " | " << m.init << " | " << m.init_iterations
+              << " | " << m.solver << " | " << m.iterations << " | " << fmt("%.3f", m.t_init) << " | "
+              << fmt("%.3f", m.t_solve) << " | " << fmt("%.3f", m.t_total) << " | " << fmt("%.6g", m.objective)
+              << " | " << (m.valid ? "yes" : "NO") << " | " << m.status << " | " << m.runs << " |\n";
+  std::cout << "\nTimes are medians over the runs of each mesh; the other columns are those of the median run.\n";
+}
+
+void print_fit(const std::vector<MeshSummary>& table) {
+  std::vector<double> lv, lt, li, ltpi;
+  std::vector<std::string> left_out;
+  for (const MeshSummary& m : table) {
+    if (!m.converged || m.median_iterations < 1 || m.t_total <= 0) {
+      left_out.push_back(m.name + " (" + m.status + ")");
+      continue;
+    }
+    lv.push_back(std::log(static_cast<double>(m.V)));
+    lt.push_back(std::log(m.t_total));
+    li.push_back(std::log(static_cast<double>(m.median_iterations)));
+    ltpi.push_back(std::log(m.t_solve / m.median_iterations));
+  }
+  const Fit ft = fit_line(lv, lt), fi = fit_line(lv, li), fp = fit_line(lv, ltpi);
+  std::cout << "\nLog-log least-squares fit against |V| over " << ft.n << " converged mesh(es)";
+  if (!left_out.empty()) {
+    std::cout << "; left out (not converged, times censored):";
+    for (const auto& s : left_out) std::cout << " " << s;
+  }
+  std::cout << "\n";
+  if (ft.n < 2) {
+    std::cout << "  (need at least two converged meshes of different size)\n";
+    return;
+  }
+  std::cout << "  time_total_s   ~ " << fmt("%.3g", std::exp(ft.intercept)) << " * |V|^" << fmt("%.3f", ft.slope)
+            << "   (r^2 = " << fmt("%.3f", ft.r2) << ")\n"
+            << "  iterations     ~ " << fmt("%.3g", std::exp(fi.intercept)) << " * |V|^" << fmt("%.3f", fi.slope)
+            << "   (r^2 = " << fmt("%.3f", fi.r2) << ")\n"
+            << "  solve s / iter ~ " << fmt("%.3g", std::exp(fp.intercept)) << " * |V|^" << fmt("%.3f", fp.slope)
+            << "   (r^2 = " << fmt("%.3f", fp.r2) << ")\n"
+            << "  (paper: time ~ O(|V|^2))\n";
+}
+
+/// The first three fields of /proc/loadavg (1, 5, 15 minutes), or "" where there is none.
+std::string load_average() {
+  std::ifstream in("/proc/loadavg");
+  std::string a, b, c;
+  if (!(in >> a >> b >> c)) return "";
+  return a + " " + b + " " + c;
+}
+
+nlohmann::json read_records(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot be read");
+  nlohmann::json j;
+  try {
+    in >> j;
+  } catch (const std::exception& e) {
+    throw InputError(path + ": not JSON: " + e.what());
+  }
+  if (!j.is_array()) throw InputError(path + ": not a JSON array of run records");
+  return j;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   const Args a = parse_args(argc, argv);
+
+  if (!a.report.empty()) {  // summarise existing records, run nothing
+    try {
+      const nlohmann::json records = read_records(a.report);
+      const auto table = summarise(records);
+      print_table(table);
+      if (a.fit) print_fit(table);
+    } catch (const std::exception& e) {
+      std::cerr << "sm_time_param: " << e.what() << "\n";
+      return 2;
+    }
+    return 0;
+  }
+  if (a.meshes.empty()) usage_error("no MESH given");
 
   ParamRequest req;
   try {
@@ -213,7 +355,9 @@ int main(int argc, char** argv) {
   req.solver_options.time_limit_s = a.time_limit;
   if (a.max_iter > 0) req.solver_options.max_iterations = a.max_iter;
   req.solver_options.keep_trace = false;  // not written; keeps memory and files small
+  if (!create_backend(req.solver)) usage_error("unknown or not compiled-in solver '" + req.solver + "'");
 
+  nlohmann::json records = nlohmann::json::array();
   if (!a.out.empty()) {
     const fs::path dir = fs::path(a.out).parent_path();
     std::error_code ec;
@@ -222,15 +366,22 @@ int main(int argc, char** argv) {
       std::cerr << "sm_time_param: " << a.out << ": cannot create directory " << dir.string() << "\n";
       return 4;
     }
+    if (a.append && fs::exists(a.out)) {
+      try {
+        records = read_records(a.out);
+      } catch (const std::exception& e) {
+        std::cerr << "sm_time_param: --append: " << e.what() << "\n";
+        return 2;
+      }
+    }
+  } else if (a.append) {
+    usage_error("--append needs --out");
   }
 
   const char* omp_wait = std::getenv("OMP_WAIT_POLICY");
   const char* omp_threads = std::getenv("OMP_NUM_THREADS");
   const nlohmann::json env = {{"OMP_WAIT_POLICY", omp_wait ? omp_wait : ""},
                               {"OMP_NUM_THREADS", omp_threads ? omp_threads : ""}};
-
-  nlohmann::json records = nlohmann::json::array();
-  std::vector<MeshSummary> table;
   bool bad_input = false;
 
   for (const std::string& spec : a.meshes) {
@@ -245,26 +396,17 @@ int main(int argc, char** argv) {
       bad_input = true;
       continue;
     }
-    MeshSummary ms;
-    ms.name = display_name(spec);
-    ms.V = lm.mesh.num_vertices();
-    ms.F = lm.mesh.num_faces();
-    std::vector<double> t_init, t_solve, t_total;
-    std::vector<int> iters;
-    std::vector<ParamRun> runs;
+    const std::string name = display_name(spec);
     for (int r = 0; r < a.repeats; ++r) {
-      ParamRun run;
-      try {
-        run = run_param(lm.mesh, req);
-      } catch (const std::invalid_argument& e) {
-        usage_error(e.what());
-      }
+      const std::string load_before = load_average();
+      const ParamRun run = run_param(lm.mesh, req);
       nlohmann::json rec = param_stats(lm, spec, req, run, t_load);
       rec.erase("trace");
       rec.erase("trace_columns");
       rec["repeat"] = r;
       rec["repeats"] = a.repeats;
       rec["env"] = env;
+      rec["load_average_before"] = load_before;  // other work on the machine inflates times
       records.push_back(std::move(rec));
       if (!a.out.empty()) {
         try {
@@ -274,78 +416,16 @@ int main(int argc, char** argv) {
           return 4;
         }
       }
-      std::cerr << "sm_time_param: " << ms.name << " run " << (r + 1) << "/" << a.repeats << ": |V|=" << ms.V
-                << " init " << to_string(run.init.method) << " (" << run.init.iterations << " it) solver "
-                << run.solve.backend << " " << to_string(run.solve.status) << ", " << run.solve.iterations
-                << " it, total " << fmt("%.3f", run.time_total_s) << " s, valid " << (run.valid ? "yes" : "NO")
-                << "\n";
-      t_init.push_back(run.time_init_s);
-      t_solve.push_back(run.time_solve_s);
-      t_total.push_back(run.time_total_s);
-      iters.push_back(run.solve.iterations);
-      runs.push_back(std::move(run));
-    }
-    ms.t_init = median(t_init);
-    ms.t_solve = median(t_solve);
-    ms.t_total = median(t_total);
-    // The run whose total time is the (lower) median gives the other columns.
-    std::vector<size_t> order(runs.size());
-    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-    std::sort(order.begin(), order.end(), [&](size_t i, size_t j) { return t_total[i] < t_total[j]; });
-    const ParamRun& mr = runs[order[(order.size() - 1) / 2]];
-    ms.init = to_string(mr.init.method);
-    ms.init_iterations = mr.init.iterations;
-    ms.median_iterations = mr.solve.iterations;
-    const int imin = *std::min_element(iters.begin(), iters.end()), imax = *std::max_element(iters.begin(), iters.end());
-    ms.iterations = imin == imax ? std::to_string(imin) : std::to_string(imin) + "-" + std::to_string(imax);
-    ms.objective = mr.solve.final_objective;
-    ms.valid = std::all_of(runs.begin(), runs.end(), [](const ParamRun& r) { return r.valid; });
-    ms.converged = std::all_of(runs.begin(), runs.end(), [](const ParamRun& r) { return r.succeeded(); });
-    ms.status = to_string(mr.solve.status);
-    table.push_back(ms);
-  }
-
-  std::cout << "| mesh | V | F | init | init it | solver | iterations | time_init_s | time_solve_s | time_total_s | "
-               "objective | valid | status |\n"
-            << "|---|---:|---:|---|---:|---|---:|---:|---:|---:|---:|---|---|\n";
-  for (const MeshSummary& m : table)
-    std::cout << "| " << m.name << " | " << m.V << " | " << m.F << " | " << m.init << " | " << m.init_iterations
-              << " | " << a.solver << " | " << m.iterations << " | " << fmt("%.3f", m.t_init) << " | "
-              << fmt("%.3f", m.t_solve) << " | " << fmt("%.3f", m.t_total) << " | " << fmt("%.6g", m.objective)
-              << " | " << (m.valid ? "yes" : "NO") << " | " << m.status << " |\n";
-  if (a.repeats > 1) std::cout << "\nTimes are medians over " << a.repeats << " runs per mesh.\n";
-
-  if (a.fit) {
-    std::vector<double> lv, lt, li, ltpi;
-    std::vector<std::string> left_out;
-    for (const MeshSummary& m : table) {
-      if (!m.converged || m.median_iterations < 1 || m.t_total <= 0) {
-        left_out.push_back(m.name + " (" + m.status + ")");
-        continue;
-      }
-      lv.push_back(std::log(static_cast<double>(m.V)));
-      lt.push_back(std::log(m.t_total));
-      li.push_back(std::log(static_cast<double>(m.median_iterations)));
-      ltpi.push_back(std::log(m.t_solve / m.median_iterations));
-    }
-    const Fit ft = fit_line(lv, lt), fi = fit_line(lv, li), fp = fit_line(lv, ltpi);
-    std::cout << "\nLog-log least-squares fit against |V| over " << ft.n << " converged mesh(es)";
-    if (!left_out.empty()) {
-      std::cout << "; left out (not converged, censored):";
-      for (const auto& s : left_out) std::cout << " " << s;
-    }
-    std::cout << "\n";
-    if (ft.n < 2) {
-      std::cout << "  (need at least two converged meshes of different size)\n";
-    } else {
-      std::cout << "  time_total_s   ~ " << fmt("%.3g", std::exp(ft.intercept)) << " * |V|^" << fmt("%.3f", ft.slope)
-                << "   (r^2 = " << fmt("%.3f", ft.r2) << ")\n"
-                << "  iterations     ~ " << fmt("%.3g", std::exp(fi.intercept)) << " * |V|^" << fmt("%.3f", fi.slope)
-                << "   (r^2 = " << fmt("%.3f", fi.r2) << ")\n"
-                << "  solve s / iter ~ " << fmt("%.3g", std::exp(fp.intercept)) << " * |V|^" << fmt("%.3f", fp.slope)
-                << "   (r^2 = " << fmt("%.3f", fp.r2) << ")\n"
-                << "  (paper: time ~ O(|V|^2))\n";
+      std::cerr << "sm_time_param: " << name << " run " << (r + 1) << "/" << a.repeats
+                << ": |V|=" << lm.mesh.num_vertices() << " init " << to_string(run.init.method) << " ("
+                << run.init.iterations << " it) solver " << run.solve.backend << " " << to_string(run.solve.status)
+                << ", " << run.solve.iterations << " it, total " << fmt("%.3f", run.time_total_s) << " s, valid "
+                << (run.valid ? "yes" : "NO") << "\n";
     }
   }
+
+  const auto table = summarise(records);
+  print_table(table);
+  if (a.fit) print_fit(table);
   return bad_input ? 2 : 0;
 }

@@ -17,7 +17,7 @@ echo "== unit tests"
 ctest --test-dir build -L unit -j "$JOBS" --output-on-failure --timeout 600
 
 echo "== regression tests (shared meshes)"
-ctest --test-dir build -L regression --output-on-failure --timeout 2400
+ctest --test-dir build -L regression -j "$JOBS" --output-on-failure --timeout 900
 
 if [ "${SM_SKIP_SANITIZE:-0}" != "1" ]; then
   echo "== unit tests under ASan + UBSan"
