@@ -142,6 +142,21 @@ void strip_comment(std::string& line) {
   if (hash != std::string::npos) line.resize(hash);
 }
 
+// Reads ts.declared_vertices non-empty lines of "x y z ..." (comments after '#' ignored).
+void read_vertex_block(const std::string& path, std::istream& in, long& lineno, TextScan& ts) {
+  std::string line;
+  while (static_cast<long>(ts.points.size()) < ts.declared_vertices && std::getline(in, line)) {
+    ++lineno;
+    strip_comment(line);
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    std::istringstream ls(line);
+    ts.points.push_back(parse_point(path, lineno, static_cast<long>(ts.points.size()), ls));
+  }
+  if (static_cast<long>(ts.points.size()) < ts.declared_vertices)
+    throw InputError(path + ": truncated: header declares " + std::to_string(ts.declared_vertices) + " vertices, " +
+                     std::to_string(ts.points.size()) + " present");
+}
+
 TextScan scan_text(const std::string& path, const std::string& ext) {
   TextScan ts;
   std::ifstream in(path, std::ios::binary);
@@ -185,18 +200,7 @@ TextScan scan_text(const std::string& path, const std::string& ext) {
       throw InputError(path + ": malformed OFF header counts '" + header[0] + " " + header[1] + "'");
     }
     if (ts.declared_vertices < 0 || ts.declared_faces < 0) throw InputError(path + ": negative counts in OFF header");
-    while (static_cast<long>(ts.points.size()) < ts.declared_vertices && std::getline(in, line)) {
-      ++lineno;
-      strip_comment(line);
-      std::istringstream ls(line);
-      std::string probe;
-      if (!(ls >> probe)) continue;
-      std::istringstream again(line);
-      ts.points.push_back(parse_point(path, lineno, static_cast<long>(ts.points.size()), again));
-    }
-    if (static_cast<long>(ts.points.size()) < ts.declared_vertices)
-      throw InputError(path + ": truncated: header declares " + std::to_string(ts.declared_vertices) + " vertices, " +
-                       std::to_string(ts.points.size()) + " present");
+    read_vertex_block(path, in, lineno, ts);
     ts.face_lines = 0;
     while (std::getline(in, line)) {
       strip_comment(line);
@@ -229,17 +233,7 @@ TextScan scan_text(const std::string& path, const std::string& ext) {
     if (!ascii || elements.empty() || elements[0] != "vertex" || vprops.size() < 3 || vprops[0] != "x" ||
         vprops[1] != "y" || vprops[2] != "z")
       return ts;
-    while (static_cast<long>(ts.points.size()) < ts.declared_vertices && std::getline(in, line)) {
-      ++lineno;
-      std::istringstream ls(line);
-      std::string probe;
-      if (!(ls >> probe)) continue;
-      std::istringstream again(line);
-      ts.points.push_back(parse_point(path, lineno, static_cast<long>(ts.points.size()), again));
-    }
-    if (static_cast<long>(ts.points.size()) < ts.declared_vertices)
-      throw InputError(path + ": truncated: header declares " + std::to_string(ts.declared_vertices) + " vertices, " +
-                       std::to_string(ts.points.size()) + " present");
+    read_vertex_block(path, in, lineno, ts);
     ts.done = true;
   }
   return ts;
