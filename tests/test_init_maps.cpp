@@ -222,7 +222,9 @@ TEST(InitMaps, MethodNames) {
   EXPECT_THROW(parse_init_method("spectral"), std::invalid_argument);
 }
 
-TEST(InitMaps, LargeMeshIsFast) {
+// Correctness at a size where clustering and sparse solves matter (speed is measured by
+// experiments/bench_kernels, not asserted here).
+TEST(InitMaps, LargeMeshValid) {
   const TriMesh m = shapes::bumpy_sphere(6, 0.2, 11u);  // 40962 vertices
   const Points tg = target_of(m);
   for (InitMethod meth : {InitMethod::Tutte, InitMethod::Barycentric, InitMethod::Laplace}) {
@@ -230,11 +232,7 @@ TEST(InitMaps, LargeMeshIsFast) {
     EXPECT_TRUE(r.success) << to_string(meth) << ": " << r.message;
     std::printf("  %-12s V=%d  iterations=%d  time=%.3f s  min det=%.3g\n", to_string(meth), m.num_vertices(),
                 r.iterations, r.time_s, r.certificate.min_det);
-#ifdef NDEBUG
-    if (meth != InitMethod::Laplace) {
-      EXPECT_LT(r.time_s, 2.0) << to_string(meth);
-    }
-#endif
+    EXPECT_EQ(r.certificate.flipped_faces, 0) << to_string(meth);
   }
 }
 
