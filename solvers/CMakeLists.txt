@@ -37,3 +37,28 @@ if(SPHEREMORPH_WITH_NEWTON)
   target_link_libraries(sm_solvers PUBLIC sm_solver_newton)
   target_compile_definitions(sm_solvers PRIVATE SM_HAVE_NEWTON)
 endif()
+
+# NLopt back-end (solvers/nlopt): barrier L-BFGS on normalised vertices (default), AUGLAG around
+# L-BFGS and SLSQP on the exact constrained problem (dense, size-limited).
+# NLopt and Ceres back-ends: work in progress (their conformance runs do not yet fit CI time), OFF by default.
+option(SPHEREMORPH_WITH_NLOPT "Build the NLopt back-end" OFF)
+if(SPHEREMORPH_WITH_NLOPT)
+  find_package(NLopt 2.7 CONFIG REQUIRED)
+  add_library(sm_solver_nlopt nlopt/nlopt_backend.cpp)
+  target_include_directories(sm_solver_nlopt PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/nlopt)
+  target_link_libraries(sm_solver_nlopt PUBLIC sm_solver_api PRIVATE NLopt::nlopt)
+  target_link_libraries(sm_solvers PUBLIC sm_solver_nlopt)
+  target_compile_definitions(sm_solvers PRIVATE SM_HAVE_NLOPT)
+endif()
+
+# Ceres back-end (solvers/ceres): vertices on SphereManifold<3>, least-squares objective and a
+# per-face barrier residual, trust region with sparse normal Cholesky.
+option(SPHEREMORPH_WITH_CERES "Build the Ceres back-end" OFF)
+if(SPHEREMORPH_WITH_CERES)
+  find_package(Ceres 2.1 CONFIG REQUIRED)
+  add_library(sm_solver_ceres ceres/ceres_backend.cpp)
+  target_include_directories(sm_solver_ceres PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/ceres)
+  target_link_libraries(sm_solver_ceres PUBLIC sm_solver_api PRIVATE Ceres::ceres)
+  target_link_libraries(sm_solvers PUBLIC sm_solver_ceres)
+  target_compile_definitions(sm_solvers PRIVATE SM_HAVE_CERES)
+endif()

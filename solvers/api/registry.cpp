@@ -8,6 +8,12 @@
 #ifdef SM_HAVE_NEWTON
 #include "newton_backend.hpp"
 #endif
+#ifdef SM_HAVE_NLOPT
+#include "nlopt_backend.hpp"
+#endif
+#ifdef SM_HAVE_CERES
+#include "ceres_backend.hpp"
+#endif
 
 namespace sm {
 namespace {
@@ -44,6 +50,12 @@ std::vector<BackendInfo> available_backends() {
 #ifdef SM_HAVE_NEWTON
   out.push_back(newton_backend_info());
 #endif
+#ifdef SM_HAVE_NLOPT
+  out.push_back(nlopt_backend_info());
+#endif
+#ifdef SM_HAVE_CERES
+  out.push_back(ceres_backend_info());
+#endif
   return out;
 }
 
@@ -54,6 +66,12 @@ std::unique_ptr<Backend> create_backend(const std::string& name) {
 #endif
 #ifdef SM_HAVE_NEWTON
   if (name == "newton") return make_newton_backend();
+#endif
+#ifdef SM_HAVE_NLOPT
+  if (name == "nlopt") return make_nlopt_backend();
+#endif
+#ifdef SM_HAVE_CERES
+  if (name == "ceres") return make_ceres_backend();
 #endif
   return nullptr;
 }

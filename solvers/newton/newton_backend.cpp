@@ -1,17 +1,37 @@
-// Native back-end "newton": a primal log-barrier Newton method on the product of unit spheres for
-// the one SphereProblem (eq. 8-10). Every iterate is strictly feasible, so every iterate is a
-// valid map; the end state still goes through finalize_end_state (exact certificate).
+// Native back-end "newton": a log-barrier Newton method on the product of unit spheres for the
+// one SphereProblem (eq. 8-10). Every iterate is strictly feasible, so every iterate is a valid
+// map; the end state still goes through finalize_end_state (exact certificate), and every
+// iterate is offered to the ValidIterateTracker.
 //
-// Method (the barrier model, its tangent coordinates and derivatives: newton_barrier.hpp).
+// Method (the barrier model, tangent coordinates and derivatives: newton_barrier.hpp).
 //  - Unknowns: a tangent step per vertex (2 numbers in an orthonormal tangent basis), retraction
-//    = normalisation, so the sphere constraints (eq. 9) hold exactly and have no multipliers.
-//  - Barrier objective Phi_mu = f - mu sum_f log(s det_f - eps_w), on the problem's scaled rows
-//    (s = orientation_scale); eps_w = eps_fraction unless the start violates it (below).
-//  - Newton step: H p = -grad Phi_mu with H the Riemannian Hessian made positive definite: the
-//    objective part (v_i . v0_i) I_2 clamped at 0, every face's 6x6 barrier block projected onto
-//    the PSD cone, plus delta I (delta = regularization * mean diagonal; raised x100 and
-//    refactored when the factorization fails). Sparse Cholesky (CHOLMOD supernodal, or Eigen's
-//    SimplicialLDLT), symbolic analysis once.
+//    = normalisation: the sphere constraints (eq. 9) hold exactly and have no multipliers.
+//  - Barrier objective Phi_mu = f - mu sum_f log(s det_f - eps_w) on the problem's scaled rows
+//    (s = orientation_scale, eps_w = eps_fraction unless the start violates it, see below); one
+//    barrier term per face in both ConstraintModes.
+//  - Newton system H p = -grad Phi_mu (Riemannian gradient and Hessian, derivatives checked
+//    against finite differences in tests/test_newton.cpp). H, by phase:
+//     * first mu level (projected_levels = 1): every face's 6x6 barrier block projected onto the
+//       PSD cone (Eigen::SelfAdjointEigenSolver) and the objective part (v_i . v0_i) I_2 clamped
+//       at 0: robust far from the solution, where the barrier's det Hessians are strongly
+//       indefinite;
+//     * afterwards (hessian = capped): the exact Hessian, except that a face much nearer its bound
+//       than the central path puts it (mu / slack > curvature_cap x its multiplier mu / slack at
+//       the last centred point) has the negative part of its curvature weighted by that cap;
+//       made positive definite by an inertia correction delta * sigma * I as in Ipopt (sigma = the
+//       objective's mean curvature; delta = regularization first, after a corrected step
+//       delta_last / correction_decay, on failure raised x100 from the minimum then x8, up to
+//       max_correction); if that fails, or the step is not a descent direction, the projected
+//       matrix (with more regularization if needed).
+//    The exact Hessian alone converges quadratically at the end, the projected one only
+//    linearly; the per-face projection keeps the negative curvature of distant faces from
+//    forcing a global shift early on.
+//  - Predictor: the first step after a decrease of mu uses the barrier Hessian of the previous
+//    mu with the gradient of the new one (the tangent of the central path: a face on its bound
+//    shrinks its slack by mu_new / mu_old instead of overshooting into the bound).
+//  - Linear algebra: the 2|V| x 2|V| matrix (lower triangle, fixed pattern, symbolic analysis
+//    once) by Eigen's SimplicialLDLT (below 20000 vertices) or CHOLMOD (METIS ordering,
+//    supernodal when it pays), with one step of iterative refinement.
 //  - Line search that never leaves the feasible set: along v_i + t p_i (straight tangent steps)
 //    det of a face is a cubic in t; t_max = min over faces of its first root of s det(t) = eps_w
 //    (normalisation divides det by >= 1, so t_max bounds the feasible step from above and keeps
@@ -19,31 +39,39 @@
 //    min(1, boundary_fraction * t_max), then Armijo backtracking on Phi_mu at the retracted
 //    points; a trial point with some s det <= eps_w has Phi = +inf and is rejected.
 //  - mu: mu_0 = mu_init, or "auto": mu_init_factor * |grad f| / |grad B| (balances the objective's
-//    and the barrier's tangent gradients at the start). The iterate counts as centred for mu when
-//    the Newton decrement lambda^2 = -grad Phi . p satisfies lambda^2 / 2 <= centering_tol * mu
-//    (i.e. the decrement of Phi/mu, the self-concordant scaling, is below centering_tol), or
-//    lambda^2 / 2 is at rounding level; the step is still taken, then
-//    mu <- max(mu_final / 2, min(mu_factor * mu, mu^mu_power)) (Ipopt's monotone rule).
+//    and the barrier's tangent gradients at the start). The iterate is centred for mu when the
+//    Newton decrement lambda^2 = -grad Phi . p has lambda^2 / 2 <= centering_tol * mu (the
+//    decrement of Phi / mu, the self-concordant scaling) or is at rounding level; the step is
+//    still taken, then mu <- max(mu_final / 2, min(mu_factor * mu, mu^mu_power)).
 //  - Start below eps: if some face of the start has s det <= eps_fraction (but > 0) the barrier is
-//    undefined there, so the working bound is eps_w = eps_start_fraction * min_f s det_f; after
-//    every step it is raised to min(eps_fraction, eps_start_fraction * min_f s det_f) when that is
-//    larger. The summary's message says so; if eps_w has not reached eps_fraction at the end the
-//    status is Acceptable (the map is valid, but not every det >= eps).
+//    undefined there, so the working bound starts at eps_w = eps_start_fraction * min_f s det_f
+//    and after every step is raised to min(eps_fraction, eps_start_fraction * min_f s det_f) when
+//    that is larger; mu is not decreased in a step where eps_w rose, and when the iterate is
+//    centred with eps_w still low, mu is raised x10 (up to eps_mu_boosts times) to push the small
+//    faces up. The summary's message says what happened; if eps_w has not reached eps_fraction
+//    at the end the status is Acceptable (the map is valid, but not every det >= eps).
 //
 // Stopping rule. Converged when, with eps_w = eps_fraction, the iterate is centred for mu and
 //      m * mu <= tolerance * (1 + |f|)        (m = number of faces, tolerance = SolverOptions::tolerance)
 // m * mu is the duality gap of the barrier problem's central point (lambda_f = mu / (s det_f -
-// eps) are the multipliers of the orientation rows, with complementarity lambda_f * slack_f = mu
-// each): for a convex problem it bounds f - f*, here it bounds the complementarity of the
+// eps) are the multipliers of the orientation rows, each with complementarity lambda_f * slack_f
+// = mu): for a convex problem it bounds f - f*, here it bounds the complementarity of the
 // approximate KKT point. IterationLimit at max_iterations Newton steps, TimeLimit at
-// time_limit_s (checked after every step). Failed when the factorization fails even with a large
-// regularization or the line search fails 5 times in a row. A line search that makes no progress
-// (rounding level) counts as centred; when that happens at the final mu the status is Acceptable.
+// time_limit_s (checked after every step). Failed when no descent direction can be computed or
+// the line search fails 5 times in a row. A line search that makes no progress counts as
+// centred; when that happens at the final mu the status is Acceptable.
+//
+// Options (SolverOptions::backend_options; an unknown key or a bad value throws
+// std::invalid_argument): see parse_options() for the list and defaults; every option is
+// reported with its value in SolverSummary::options_used. SM_NEWTON_DEBUG in the environment
+// prints one line per Newton step on stderr.
 #include "newton_backend.hpp"
 
 #include <Eigen/Sparse>
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -71,10 +99,12 @@ class LinearSolver {
  public:
   virtual ~LinearSolver() = default;
   virtual void analyze(const SpMat& lower) = 0;
+  /// True when the matrix is positive definite (numerically) and factorized.
   virtual bool factorize(const SpMat& lower) = 0;
   virtual void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) = 0;
 };
 
+// Eigen's simplicial LDL^T (AMD ordering); positive definite when every pivot is positive.
 class LdltSolver : public LinearSolver {
  public:
   void analyze(const SpMat& A) override { s_.analyzePattern(A); }
@@ -84,7 +114,6 @@ class LdltSolver : public LinearSolver {
     return (s_.vectorD().array() > 0).all();
   }
   void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) override { x = s_.solve(b); }
-
  private:
   Eigen::SimplicialLDLT<SpMat, Eigen::Lower, Eigen::AMDOrdering<int>> s_;
 };
@@ -92,7 +121,16 @@ class LdltSolver : public LinearSolver {
 #ifdef SM_NEWTON_HAVE_CHOLMOD
 class CholmodSolver : public LinearSolver {
  public:
-  CholmodSolver() { s_.cholmod().print = 0; }
+  CholmodSolver(bool supernodal, const std::string& ordering) {
+    s_.cholmod().print = 0;
+    s_.cholmod().supernodal = supernodal ? CHOLMOD_SUPERNODAL : CHOLMOD_AUTO;
+    if (ordering != "auto") {
+      s_.cholmod().nmethods = 1;
+      s_.cholmod().method[0].ordering =
+          ordering == "amd" ? CHOLMOD_AMD : ordering == "metis" ? CHOLMOD_METIS : CHOLMOD_NESDIS;
+      s_.cholmod().postorder = 1;
+    }
+  }
   void analyze(const SpMat& A) override { s_.analyzePattern(A); }
   bool factorize(const SpMat& A) override {
     s_.factorize(A);
@@ -101,17 +139,18 @@ class CholmodSolver : public LinearSolver {
   void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) override { x = s_.solve(b); }
 
  private:
-  Eigen::CholmodSupernodalLLT<SpMat, Eigen::Lower> s_;
+  Eigen::CholmodDecomposition<SpMat, Eigen::Lower> s_;
 };
 #endif
 
 struct Options {
-  std::string linear_solver, hessian;
+  std::string linear_solver, hessian, ordering;
+  double curvature_cap = 10, max_correction = 1e10, correction_decay = 3, projected_switch = 0.5;
   bool mu_auto = true;
-  double mu_init = 0, mu_init_factor = 1, mu_factor = 0.2, mu_power = 1.5, centering_tol = 0.1;
+  double mu_init = 0, mu_init_factor = 1, mu_factor = 0.1, mu_power = 1, centering_tol = 0.1;
   double regularization = 1e-10, armijo = 1e-4, backtrack = 0.5, boundary_fraction = 0.9;
   double eps_start_fraction = 0.5;
-  int max_backtracks = 60, threads = 0;
+  int max_backtracks = 60, threads = 0, projected_levels = 1, predictor_steps = 1, eps_mu_boosts = 6;
 };
 
 double parse_double(const std::string& key, const std::string& v, double lo, double hi, bool lo_open) {
@@ -137,14 +176,17 @@ std::string fmt(double v) {
 Options parse_options(const SolverOptions& so, std::vector<std::pair<std::string, std::string>>& used) {
   std::map<std::string, std::string> kv = {
 #ifdef SM_NEWTON_HAVE_CHOLMOD
-      {"linear_solver", "cholmod"},
+      {"linear_solver", "auto"}, {"ordering", "metis"},
 #else
-      {"linear_solver", "ldlt"},
+      {"linear_solver", "auto"}, {"ordering", "amd"},
 #endif
-      {"hessian", "exact_first"}, {"mu_init", "auto"},          {"mu_init_factor", "1"},      {"mu_factor", "0.2"},
-      {"mu_power", "1.5"},          {"centering_tol", "0.1"},     {"regularization", "1e-10"},
+      {"hessian", "capped"},        {"curvature_cap", "10"},      {"max_correction", "1e10"},
+      {"correction_decay", "3"},    {"regularization", "1e-12"},  {"projected_levels", "1"},   {"projected_switch", "0.5"},
+      {"predictor_steps", "1"},     {"mu_init", "auto"},          {"mu_init_factor", "1"},
+      {"mu_factor", "0.1"},         {"mu_power", "1"},            {"centering_tol", "0.1"},
       {"armijo", "0.0001"},         {"backtrack", "0.5"},         {"max_backtracks", "60"},
-      {"boundary_fraction", "0.9"}, {"eps_start_fraction", "0.5"}, {"threads", "0"},
+      {"boundary_fraction", "0.9"}, {"eps_start_fraction", "0.5"}, {"eps_mu_boosts", "6"},
+      {"threads", "0"},
   };
   for (const auto& [k, v] : so.backend_options) {
     if (!kv.count(k)) throw std::invalid_argument("newton: unknown option '" + k + "'");
@@ -152,15 +194,22 @@ Options parse_options(const SolverOptions& so, std::vector<std::pair<std::string
   }
   Options o;
   o.linear_solver = kv["linear_solver"];
-  if (o.linear_solver != "ldlt"
+  if (o.linear_solver != "ldlt" && o.linear_solver != "auto"
 #ifdef SM_NEWTON_HAVE_CHOLMOD
-      && o.linear_solver != "cholmod"
+      && o.linear_solver != "cholmod" && o.linear_solver != "cholmod_supernodal"
 #endif
   )
     throw std::invalid_argument("newton: invalid value '" + o.linear_solver + "' for option linear_solver");
+  o.ordering = kv["ordering"];
+  if (o.ordering != "auto" && o.ordering != "amd" && o.ordering != "metis" && o.ordering != "nesdis")
+    throw std::invalid_argument("newton: invalid value '" + o.ordering + "' for option ordering");
   o.hessian = kv["hessian"];
-  if (o.hessian != "exact_first" && o.hessian != "projected")
+  if (o.hessian != "capped" && o.hessian != "exact" && o.hessian != "projected")
     throw std::invalid_argument("newton: invalid value '" + o.hessian + "' for option hessian");
+  o.curvature_cap = parse_double("curvature_cap", kv["curvature_cap"], 1, 1e30, false);
+  o.max_correction = parse_double("max_correction", kv["max_correction"], 0, 1e30, false);
+  o.correction_decay = parse_double("correction_decay", kv["correction_decay"], 1, 1e30, false);
+  o.projected_switch = parse_double("projected_switch", kv["projected_switch"], 0, 1, false);
   if (kv["mu_init"] == "auto") {
     o.mu_auto = true;
   } else {
@@ -180,6 +229,9 @@ Options parse_options(const SolverOptions& so, std::vector<std::pair<std::string
   o.eps_start_fraction = parse_double("eps_start_fraction", kv["eps_start_fraction"], 0, 1, true);
   if (o.eps_start_fraction >= 1) throw std::invalid_argument("newton: eps_start_fraction must be < 1");
   o.threads = static_cast<int>(parse_double("threads", kv["threads"], 0, 1024, false));
+  o.projected_levels = static_cast<int>(parse_double("projected_levels", kv["projected_levels"], 0, 1000, false));
+  o.predictor_steps = static_cast<int>(parse_double("predictor_steps", kv["predictor_steps"], 0, 1000, false));
+  o.eps_mu_boosts = static_cast<int>(parse_double("eps_mu_boosts", kv["eps_mu_boosts"], 0, 100, false));
   for (const auto& [k, v] : kv) used.emplace_back(k, v);
   return o;
 }
@@ -204,6 +256,7 @@ struct ThreadScope {
 
 class NewtonBackend : public Backend {
  public:
+  NewtonBackend() : debug_(std::getenv("SM_NEWTON_DEBUG") != nullptr) {}
   BackendInfo info() const override { return newton_backend_info(); }
 
   SolverSummary solve(const SphereProblem& problem, const Points& start, const SolverOptions& options) override {
@@ -215,8 +268,8 @@ class NewtonBackend : public Backend {
     ThreadScope threads(opt.threads);
 
     const int n = problem.num_vertices(), m = problem.num_faces();
-    sum.initial_objective = problem.objective(start.data());
     if (start.rows() != n) throw std::invalid_argument("newton: start has the wrong number of rows");
+    sum.initial_objective = problem.objective(start.data());
 
     // Refuse a start that is not a certified valid map.
     Points X0 = normalized_rows(start);
@@ -236,8 +289,9 @@ class NewtonBackend : public Backend {
     const double tol = options.tolerance;
 
     std::vector<double> x(X0.data(), X0.data() + 3 * n), y(3 * n), E(6 * n);
-    std::vector<double> gf(2 * n), gb(2 * n), hf(n), hb(model.nnz()), hfp(n), hbp(model.nnz());
-    Eigen::VectorXd g(2 * n), p(2 * n);
+    std::vector<double> gf(2 * n), gb(2 * n), hf(n), hfp(n), hb(model.nnz());
+    std::vector<double> c(m), cap(m);
+    Eigen::VectorXd g(2 * n), p(2 * n), r(2 * n), dp(2 * n);
     SpMat H = model.pattern();
 
     // Working bound.
@@ -248,19 +302,36 @@ class NewtonBackend : public Backend {
     const bool lowered = eps_w < eps;
 
     std::unique_ptr<LinearSolver> ls;
+    // auto: Eigen's simplicial LDL^T for small meshes (least overhead), CHOLMOD (METIS ordering,
+    // supernodal when it pays) from 20000 vertices on.
+    std::string solver_name = opt.linear_solver;
+    if (solver_name == "auto") {
 #ifdef SM_NEWTON_HAVE_CHOLMOD
-    if (opt.linear_solver == "cholmod") ls = std::make_unique<CholmodSolver>();
+      solver_name = n >= 20000 ? "cholmod" : "ldlt";
+#else
+      solver_name = "ldlt";
+#endif
+    }
+#ifdef SM_NEWTON_HAVE_CHOLMOD
+    if (solver_name == "cholmod") ls = std::make_unique<CholmodSolver>(false, opt.ordering);
+    if (solver_name == "cholmod_supernodal") ls = std::make_unique<CholmodSolver>(true, opt.ordering);
 #endif
     if (!ls) ls = std::make_unique<LdltSolver>();
     ls->analyze(H);
 
     auto violation = [&](double msd) { return std::max(0.0, eps - msd); };
-    auto mu_final = [&](double f) { return tol * (1 + std::abs(f)) / m; };
+    auto mu_final = [&](double fv) { return tol * (1 + std::abs(fv)) / m; };
 
-    newton::tangent_bases(x.data(), n, E.data());
-    model.derivatives(x.data(), E.data(), eps_w, false, gf.data(), gb.data(), hf.data(), hb.data());
-    ++sum.hessian_evaluations, ++sum.jacobian_evaluations;
-    bool projected_ready = false;
+    double t_deriv = 0, t_fact = 0, t_asm = 0, t_ls = 0;
+    auto derivatives = [&] {
+      const auto td = Clock::now();
+      newton::tangent_bases(x.data(), n, E.data());
+      model.derivatives(x.data(), E.data(), eps_w, false, gf.data(), gb.data(), hf.data(), hb.data());
+      model.slacks(c.data());
+      ++sum.hessian_evaluations, ++sum.jacobian_evaluations;
+      t_deriv += std::chrono::duration<double>(Clock::now() - td).count();
+    };
+    derivatives();
     double f = problem.objective(x.data());
     double mu;
     if (opt.mu_auto) {
@@ -271,14 +342,24 @@ class NewtonBackend : public Backend {
     } else {
       mu = opt.mu_init;
     }
+    // Multiplier estimates lambda_f = mu / c_f at the last centred point (at first: the start); a
+    // face whose mu / c_f exceeds opt.curvature_cap * lambda_f has its negative curvature capped.
+    auto set_caps = [&] {
+      for (int k = 0; k < m; ++k) cap[k] = opt.curvature_cap * mu / c[k];
+    };
+    set_caps();
     double phi = model.value(x.data(), mu, eps_w);
     ++sum.objective_evaluations, ++sum.constraint_evaluations;
     tracker.offer(x.data());
 
-    double reg_scale = opt.regularization;
+    double max_delta = 0, mu_prev = 0;
+    int predictor_left = 0, mu_boosts = 0, slow_full_steps = 0;
+    bool projected_done = false;
+    double last_decrease = 0;
+    int corrected_steps = 0;
     int ls_fail_streak = 0, outer = 0, refactor = 0, factorizations = 0;
-    int exact_steps = 0, exact_failed = 0, projected_steps = 0;
-    double t_deriv = 0, t_fact = 0, t_proj = 0, t_ls = 0;
+    int exact_steps = 0, projected_steps = 0, exact_skip = 0, exact_backoff = 1;
+    long long capped_faces = 0;
     bool stalled_at_final = false;
     std::string native = "newton_failed", why;
     SolveStatus status = SolveStatus::Failed;
@@ -295,72 +376,110 @@ class NewtonBackend : public Backend {
     };
     record(min_sdet);
 
-    // Assembles H = diag(hf) + mu * hb + delta I and factorizes it; for the projected Hessian the
-    // regularization is raised until the factorization succeeds.
-    auto factor = [&](const std::vector<double>& hfv, const std::vector<double>& hbv, bool escalate) {
+    // Factorizes H = diag(hfv) + hb + delta I with delta chosen like Ipopt's inertia correction:
+    // delta = regularization * sigma first (sigma: the objective's mean curvature, the natural
+    // unit of the small eigenvalues), or delta_last / correction_decay after a corrected step; on
+    // failure delta grows (to 1e-4 sigma or x100 from the minimum, then x8) up to max_rel * sigma;
+    // at least floor_rel * sigma. Returns the delta used (in units of sigma), or -1.
+    double delta_exact = 0, delta_proj = 0;  // the last corrections, per kind of matrix
+
+    auto factor = [&](const std::vector<double>& hfv, double& delta_last, double max_rel, double floor_rel) {
       const auto tf = Clock::now();
       double* hv = H.valuePtr();
-      const int nnz = model.nnz();
-      double diag_sum = 0;
-      for (int k = 0; k < nnz; ++k) hv[k] = mu * hbv[k];
+      std::copy(hb.begin(), hb.end(), hv);
+      double sigma = 0;
       for (int i = 0; i < n; ++i) {
         const auto& dp = model.diagonal_positions(i);
         hv[dp[0]] += hfv[i], hv[dp[2]] += hfv[i];
-        diag_sum += std::abs(hv[dp[0]]) + std::abs(hv[dp[2]]);
+        sigma += std::abs(hfv[i]);
       }
-      const double mean_diag = std::max(diag_sum / (2 * n), 1e-300);
-      bool ok = false;
+      sigma = std::max(sigma / n, 1e-8);
+      const double delta_min = opt.regularization, delta_max = max_rel;
+      double delta = delta_last > 0 ? std::max(delta_min, delta_last / opt.correction_decay) : delta_min;
+      delta = std::max(delta, floor_rel);
       double delta_in = 0;  // regularization currently on the diagonal
-      for (int attempt = 0; attempt < (escalate ? 12 : 1) && !ok; ++attempt) {
-        const double delta = std::max(reg_scale * mean_diag, 1e-14);
+      double used = -1;
+      for (;;) {
         for (int i = 0; i < n; ++i) {
           const auto& dp = model.diagonal_positions(i);
-          hv[dp[0]] += delta - delta_in, hv[dp[2]] += delta - delta_in;
+          hv[dp[0]] += (delta - delta_in) * sigma, hv[dp[2]] += (delta - delta_in) * sigma;
         }
         delta_in = delta;
-        ok = ls->factorize(H);
         ++factorizations;
-        if (!ok && escalate) {
-          reg_scale = std::max(reg_scale * 100, 1e-12);
-          ++refactor;
+        if (ls->factorize(H)) {
+          used = delta;
+          break;
         }
+        if (delta >= delta_max) break;
+        ++refactor;
+        delta = delta <= delta_min ? std::max(1e-4, 100 * delta) : 8 * delta;
+        delta = std::min(delta, delta_max);
       }
-      if (ok && escalate) reg_scale = std::max(opt.regularization, reg_scale / 10);
+      if (used >= 0 || max_rel > delta_min) delta_last = used > delta_min ? used : 0;
+      max_delta = std::max(max_delta, used);
       t_fact += std::chrono::duration<double>(Clock::now() - tf).count();
-      return ok;
+      return used;
     };
 
     for (;;) {
-      // Newton system at x for (mu, eps_w): the exact Hessian when it is positive definite
-      // (hessian = exact_first), else the PSD-projected one.
-      for (int k = 0; k < 2 * n; ++k) g[k] = gf[k] + mu * gb[k];
-      bool ok = false;
-      if (opt.hessian == "exact_first") {
-        ok = factor(hf, hb, false);
-        if (ok) ++exact_steps;
-        else ++exact_failed;
+      if (sum.iterations >= options.max_iterations) {
+        native = "newton_iteration_limit";
+        status = SolveStatus::IterationLimit;
+        break;
       }
-      if (!ok) {
-        if (!projected_ready) {
-          const auto tp = Clock::now();
-          model.projected(hf.data(), hfp.data(), hbp.data());
-          projected_ready = true;
-          t_proj += std::chrono::duration<double>(Clock::now() - tp).count();
+      // Newton system at x for (mu, eps_w): the exact Hessian with the near-boundary faces'
+      // negative curvature capped (hessian = capped), or exact, with inertia correction; or every
+      // face block PSD-projected (hessian = projected, or when the correction fails).
+      for (int k = 0; k < 2 * n; ++k) g[k] = gf[k] + mu * gb[k];
+      // Predictor: the first steps after a decrease of mu use the barrier Hessian of the previous
+      // mu (the tangent of the central path: faces on their bounds shrink their slack by
+      // mu_new / mu_old instead of overshooting into the bound).
+      const double mu_h = predictor_left > 0 ? mu_prev : mu;
+      if (predictor_left > 0) --predictor_left;
+      bool ok = false, used_exact = false;
+      double lam2 = 0;
+      // Solves H p = -g with one step of iterative refinement (the matrices are badly scaled near
+      // the bounds); the step is usable when it is a descent direction.
+      auto solve_step = [&]() {
+        const auto ts = Clock::now();
+        ls->solve(-g, p);
+        r.noalias() = -g - H.selfadjointView<Eigen::Lower>() * p;
+        ls->solve(r, dp);
+        if (dp.allFinite()) p += dp;
+        lam2 = -g.dot(p);
+        t_fact += std::chrono::duration<double>(Clock::now() - ts).count();
+        return std::isfinite(lam2) && (lam2 > 0 || g.squaredNorm() == 0);
+      };
+      if (opt.hessian != "projected" && exact_skip == 0 && (outer >= opt.projected_levels || projected_done)) {
+        const auto mode = opt.hessian == "capped" ? newton::HessianMode::Capped : newton::HessianMode::Exact;
+        const auto ta = Clock::now();
+        capped_faces += model.assemble(mode, mu_h, cap.data(), hb.data());
+        t_asm += std::chrono::duration<double>(Clock::now() - ta).count();
+        ok = factor(hf, delta_exact, opt.max_correction, 0) >= 0 && solve_step();
+        if (ok) {
+          ++exact_steps, used_exact = true, exact_backoff = 1;
+          if (delta_exact > 0) ++corrected_steps;
+        } else {
+          exact_skip = exact_backoff;
+          exact_backoff = std::min(2 * exact_backoff, 8);
+          delta_exact = 0;
         }
-        ok = factor(hfp, hbp, true);
+      }
+      if (exact_skip > 0 && !ok) --exact_skip;
+      if (!ok) {
+        const auto ta = Clock::now();
+        model.assemble(newton::HessianMode::Projected, mu_h, nullptr, hb.data());
+        for (int i = 0; i < n; ++i) hfp[i] = std::max(hf[i], 0.0);
+        t_asm += std::chrono::duration<double>(Clock::now() - ta).count();
+        // not a descent direction though positive definite: numerically singular; more delta
+        for (double floor = 0; !ok && floor <= 1e6; floor = floor == 0 ? 1e-6 : 100 * floor)
+          ok = factor(hfp, delta_proj, 1e10, floor) >= 0 && solve_step();
         if (ok) ++projected_steps;
       }
       if (!ok) {
         native = "newton_factorization_failed";
-        why = "the Newton matrix could not be factorized even with regularization " + fmt(reg_scale);
-        status = SolveStatus::Failed;
-        break;
-      }
-      ls->solve(-g, p);
-      const double lam2 = -g.dot(p);
-      if (!std::isfinite(lam2)) {
-        native = "newton_nonfinite_step";
-        why = "the Newton step is not finite";
+        why = "no descent direction: the Newton matrix could not be factorized accurately even with the largest "
+              "regularization";
         status = SolveStatus::Failed;
         break;
       }
@@ -369,13 +488,13 @@ class NewtonBackend : public Backend {
 
       // Feasible line search.
       bool accepted = false;
-      double f_new = f, msd_new = min_sdet, phi_new = phi;
+      double f_new = f, msd_new = min_sdet, phi_new = phi, tmax = 0, t = 0;
+      int blocking = -1;
       const auto tl = Clock::now();
       if (lam2 > 0) {
-        const double t_cap = 1.0 / opt.boundary_fraction;
-        const double tmax = model.max_step(x.data(), E.data(), p.data(), eps_w, t_cap);
-        double t = std::min(1.0, opt.boundary_fraction * tmax);
-        for (int b = 0; b < opt.max_backtracks && t > 0; ++b) {
+        tmax = model.max_step(x.data(), E.data(), p.data(), eps_w, 1.0 / opt.boundary_fraction, &blocking);
+        t = std::min(1.0, opt.boundary_fraction * tmax);
+        for (int bt = 0; bt < opt.max_backtracks && t > 0; ++bt) {
           newton::retract(x.data(), E.data(), p.data(), t, n, y.data());
           phi_new = model.value(y.data(), mu, eps_w, &f_new, &msd_new);
           ++sum.objective_evaluations, ++sum.constraint_evaluations;
@@ -387,7 +506,26 @@ class NewtonBackend : public Backend {
         }
       }
       t_ls += std::chrono::duration<double>(Clock::now() - tl).count();
+      if (debug_) {
+        std::fprintf(stderr, "it %d mu %.3e exact %d delta %.2e lam2 %.3e tmax %.3e t %.3e acc %d f %.10f msd %.3e",
+                     sum.iterations, mu, (int)used_exact, used_exact ? delta_exact : delta_proj, lam2, tmax, t, (int)accepted, f_new, msd_new);
+        if (blocking >= 0)
+          std::fprintf(stderr, " | face %d c %.3e mu/c %.3e cap %.3e", blocking, c[blocking], mu / c[blocking],
+                       cap[blocking]);
+        std::fprintf(stderr, "\n");
+      }
       if (accepted) {
+        // The projected Hessian travels well far from the solution but converges only linearly;
+        // once its steps are full (t = 1, not limited by a bound) and the decrease of Phi shrinks
+        // slowly (ratio >= projected_switch) for 3 steps in a row, switch to the exact Hessian.
+        const double decrease = phi - phi_new;
+        if (!used_exact && opt.projected_switch > 0) {
+          slow_full_steps = (t == 1.0 && last_decrease > 0 && decrease >= opt.projected_switch * last_decrease)
+                                ? slow_full_steps + 1
+                                : 0;
+          if (slow_full_steps >= 3) projected_done = true;
+        }
+        last_decrease = decrease;
         x.swap(y);
         phi = phi_new, f = f_new, min_sdet = msd_new;
         ++sum.iterations;
@@ -430,8 +568,20 @@ class NewtonBackend : public Backend {
           status = SolveStatus::Acceptable;
           break;
         }
-        const double mu_new = std::max(0.5 * mu_final(f), std::min(opt.mu_factor * mu, std::pow(mu, opt.mu_power)));
-        if (mu_new < mu) mu = mu_new, fn_changed = true, ++outer;
+        if (eps_w < eps && mu_boosts < opt.eps_mu_boosts) {
+          // Centred with the working bound still below eps_fraction: a stronger barrier pushes the
+          // smallest faces up, so that the bound can follow.
+          mu *= 10, ++mu_boosts, fn_changed = true;
+          set_caps();
+        }
+        const double mu_new = fn_changed && eps_w < eps
+                                  ? mu
+                                  : std::max(0.5 * mu_final(f), std::min(opt.mu_factor * mu, std::pow(mu, opt.mu_power)));
+        if (mu_new < mu) {
+          set_caps();  // multipliers of the centred point, before mu changes
+          predictor_left = opt.predictor_steps, mu_prev = mu;
+          mu = mu_new, fn_changed = true, ++outer;
+        }
       }
       if (fn_changed) {
         phi = model.value(x.data(), mu, eps_w);
@@ -448,12 +598,7 @@ class NewtonBackend : public Backend {
         break;
       }
       if (accepted || fn_changed) {
-        newton::tangent_bases(x.data(), n, E.data());
-        const auto td = Clock::now();
-        model.derivatives(x.data(), E.data(), eps_w, false, gf.data(), gb.data(), hf.data(), hb.data());
-        t_deriv += std::chrono::duration<double>(Clock::now() - td).count();
-        ++sum.hessian_evaluations, ++sum.jacobian_evaluations;
-        projected_ready = false;
+        derivatives();
       }
     }
 
@@ -461,13 +606,14 @@ class NewtonBackend : public Backend {
     sum.status = status;
     sum.native_status = native;
     std::ostringstream msg;
-    msg << native << ": " << sum.iterations << " Newton steps, " << outer << " mu updates, final mu " << fmt(mu)
+    msg << native << ": " << sum.iterations << " Newton steps (linear solver " << solver_name << "), " << outer << " mu updates, final mu " << fmt(mu)
         << ", gap bound m*mu = " << fmt(m * mu);
     if (!why.empty()) msg << "; " << why;
-    msg << "; Hessian: exact " << exact_steps << " times, projected " << projected_steps << " times ("
-        << exact_failed << " exact factorizations failed), " << factorizations << " factorizations";
-    if (refactor > 0) msg << ", regularization raised " << refactor << " times";
-    msg << "; time: derivatives " << fmt(t_deriv) << " s, projection " << fmt(t_proj) << " s, factorization "
+    msg << "; Hessian: " << opt.hessian << " " << exact_steps << " times (" << capped_faces
+        << " face blocks capped in all, " << corrected_steps << " steps with inertia correction, largest delta "
+        << fmt(max_delta) << " x the objective's curvature), projected " << projected_steps << " times; "
+        << factorizations << " factorizations (" << refactor << " retries with more regularization)";
+    msg << "; time: derivatives " << fmt(t_deriv) << " s, assembly " << fmt(t_asm) << " s, factorization "
         << fmt(t_fact) << " s, line search " << fmt(t_ls) << " s";
     if (stalled_at_final) msg << "; the line search made no progress at the final mu";
     if (lowered)
@@ -485,14 +631,17 @@ class NewtonBackend : public Backend {
     return sum;
   }
 
+ private:
+  bool debug_ = false;  // SM_NEWTON_DEBUG set: one line per Newton step on stderr
 };
 
 }  // namespace
 
 BackendInfo newton_backend_info() {
   return {"newton",
-          "native primal log-barrier Newton on the product of spheres (PSD-projected face Hessians, sparse "
-          "Cholesky, feasible line search); every iterate valid",
+          "native log-barrier Newton on the product of spheres (PSD-projected face Hessians far from the "
+          "solution, then the exact Hessian with inertia correction; sparse Cholesky; line search that keeps "
+          "every det > eps); every iterate a valid map",
           true, true, false, true};
 }
 

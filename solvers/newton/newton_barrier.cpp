@@ -22,12 +22,17 @@ inline double dot(const double* a, const double* b) { return a[0] * b[0] + a[1] 
 // Face loops are split into a fixed number of chunks, run in parallel and reduced in chunk
 // order, so that sums do not depend on the number of threads.
 constexpr int kChunks = 64;
+// Below this many faces the loops run serially (thread start-up costs more than they save).
+constexpr int kParallelFaces = 20000;
 inline void chunk_range(int m, int c, int& lo, int& hi) {
   lo = static_cast<int>(static_cast<long long>(m) * c / kChunks);
   hi = static_cast<int>(static_cast<long long>(m) * (c + 1) / kChunks);
 }
 
-constexpr int kFaceBlock = 6 + 36;  // per face: gradient (6) and Hessian block (36) of -log D
+// Per face: the slack D = s det - eps_w, the tangent gradient G of s det (6) and K = s (det I - T)
+// (36); the Hessian block of -log D is G G^T / D^2 + K / D.
+constexpr int kFaceBlock = 1 + 6 + 36;
+constexpr int kG = 1, kK = 7;
 
 }  // namespace
 
@@ -154,7 +159,7 @@ BarrierModel::BarrierModel(const SphereProblem& problem)
 double BarrierModel::min_scaled_det(const double* y) const {
   const Faces& F = p_.faces();
   double part[kChunks];
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (m_ >= kParallelFaces)
   for (int c = 0; c < kChunks; ++c) {
     int lo, hi;
     chunk_range(m_, c, lo, hi);
@@ -171,7 +176,7 @@ double BarrierModel::value(const double* y, double mu, double eps_w, double* f_o
   const Faces& F = p_.faces();
   double part[kChunks], pmin[kChunks];
   bool bad[kChunks];
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (m_ >= kParallelFaces)
   for (int c = 0; c < kChunks; ++c) {
     int lo, hi;
     chunk_range(m_, c, lo, hi);
@@ -218,7 +223,7 @@ void BarrierModel::derivatives(const double* x, const double* E, double eps_w, b
   scratch_.resize(static_cast<size_t>(m_) * kFaceBlock);
   double* S = scratch_.data();
   const double s = s_;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (m_ >= kParallelFaces)
   for (int f = 0; f < m_; ++f) {
     const int ia = F(f, 0), ib = F(f, 1), ic = F(f, 2);
     const double* P[3] = {x + 3 * ia, x + 3 * ib, x + 3 * ic};
@@ -230,12 +235,13 @@ void BarrierModel::derivatives(const double* x, const double* E, double eps_w, b
     cross(P[0], P[1], dd[2]);
     const double det = dot(P[0], dd[0]);
     const double D = s * det - eps_w;
-    Eigen::Matrix<double, 6, 1> G;
+    Eigen::Matrix<double, 6, 1> G;  // tangent gradient of s det
     for (int k = 0; k < 3; ++k)
       for (int al = 0; al < 2; ++al) G[2 * k + al] = s * dot(e[k][al], dd[k]);
-    // T: block (k, l), k != l, entry (al, be) = det with slot k <- e_al^k, slot l <- e_be^l.
-    Eigen::Matrix<double, 6, 6> M;
-    M.setZero();
+    // K = s (det I - T); T: block (k, l), k != l, entry (al, be) = det with slot k <- e_al^k,
+    // slot l <- e_be^l.
+    Eigen::Matrix<double, 6, 6> K;
+    K.setZero();
     for (int k = 0; k < 3; ++k) {
       const int l = (k + 1) % 3, o = (k + 2) % 3;  // cyclic: det(.., .., P[o]) with slots k, l, o in order
       for (int be = 0; be < 2; ++be) {
@@ -243,67 +249,92 @@ void BarrierModel::derivatives(const double* x, const double* E, double eps_w, b
         cross(e[l][be], P[o], w);  // det(u, e_be^l, P[o]) = u . (e_be^l x P[o])
         for (int al = 0; al < 2; ++al) {
           const double t = dot(e[k][al], w);
-          M(2 * k + al, 2 * l + be) = M(2 * l + be, 2 * k + al) = -s * t / D;
+          K(2 * k + al, 2 * l + be) = K(2 * l + be, 2 * k + al) = -s * t;
         }
       }
     }
-    M.noalias() += G * G.transpose() / (D * D);
-    M.diagonal().array() += s * det / D;
-    for (int K = 0; K < 6; ++K) out[K] = -G[K] / D;
-    for (int K = 0; K < 36; ++K) out[6 + K] = M(K / 6, K % 6);
+    K.diagonal().array() += s * det;
+    out[0] = D;
+    for (int q = 0; q < 6; ++q) out[kG + q] = G[q];
+    for (int q = 0; q < 36; ++q) out[kK + q] = K(q / 6, q % 6);
   }
 
   std::fill(gb, gb + 2 * n_, 0.0);
   for (int f = 0; f < m_; ++f) {
     const double* in = S + static_cast<size_t>(f) * kFaceBlock;
-    for (int K = 0; K < 6; ++K) gb[2 * F(f, K / 2) + K % 2] += in[K];
+    for (int q = 0; q < 6; ++q) gb[2 * F(f, q / 2) + q % 2] -= in[kG + q] / in[0];
   }
-  scatter_blocks(hb);
-  if (project) projected(hf, hf, hb);
+  assemble(project ? HessianMode::Projected : HessianMode::Exact, 1.0, nullptr, hb);
 }
 
-void BarrierModel::scatter_blocks(double* hb) const {
+int BarrierModel::assemble(HessianMode mode, double mu, const double* cap, double* hb) const {
   const double* S = scratch_.data();
+  blocks_.resize(static_cast<size_t>(m_) * 36);
+  double* Bk = blocks_.data();
+  int modified = 0;
+#pragma omp parallel for schedule(static) reduction(+ : modified) if (m_ >= kParallelFaces)
+  for (int f = 0; f < m_; ++f) {
+    const double* in = S + static_cast<size_t>(f) * kFaceBlock;
+    const double D = in[0];
+    Eigen::Map<const Eigen::Matrix<double, 6, 1>> G(in + kG);
+    Eigen::Map<const Eigen::Matrix<double, 6, 6>> K(in + kK);
+    Eigen::Map<Eigen::Matrix<double, 6, 6>> M(Bk + static_cast<size_t>(f) * 36);
+    const double wg = mu / (D * D), wk = mu / D;
+    const bool project = mode == HessianMode::Projected;
+    if (!project && mode == HessianMode::Capped && cap && wk > cap[f]) {
+      // (mu/D) K+ + cap K-: the negative curvature weighted by the capped multiplier.
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(K);
+      Eigen::Matrix<double, 6, 1> lam = es.eigenvalues();
+      for (int q = 0; q < 6; ++q) lam[q] *= lam[q] > 0 ? wk : cap[f];
+      M.noalias() = es.eigenvectors() * lam.asDiagonal() * es.eigenvectors().transpose();
+      M.noalias() += wg * G * G.transpose();
+      ++modified;
+      continue;
+    }
+    M.noalias() = wg * G * G.transpose() + wk * K;
+    if (project) {
+      Eigen::LLT<Eigen::Matrix<double, 6, 6>> llt(M);
+      if (llt.info() == Eigen::Success) continue;
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(M);
+      const Eigen::Matrix<double, 6, 1> lam = es.eigenvalues().cwiseMax(0.0);
+      M.noalias() = es.eigenvectors() * lam.asDiagonal() * es.eigenvectors().transpose();
+      ++modified;
+    }
+  }
   std::fill(hb, hb + nnz(), 0.0);
   for (int f = 0; f < m_; ++f) {
-    const double* in = S + static_cast<size_t>(f) * kFaceBlock + 6;
+    const double* in = Bk + static_cast<size_t>(f) * 36;
     const auto& fp = face_pos_[f];
-    for (int K = 0; K < 36; ++K)
-      if (fp[K] >= 0) hb[fp[K]] += in[K];
+    for (int q = 0; q < 36; ++q)
+      if (fp[q] >= 0) hb[fp[q]] += in[q];
   }
+  return modified;
 }
 
 int BarrierModel::projected(const double* hf_exact, double* hf, double* hb) const {
   for (int i = 0; i < n_; ++i) hf[i] = std::max(hf_exact[i], 0.0);
-  std::vector<double>& S = scratch_;
-  int changed = 0;
-#pragma omp parallel for schedule(static) reduction(+ : changed)
-  for (int f = 0; f < m_; ++f) {
-    double* blk = S.data() + static_cast<size_t>(f) * kFaceBlock + 6;
-    Eigen::Map<Eigen::Matrix<double, 6, 6>> M(blk);
-    Eigen::LLT<Eigen::Matrix<double, 6, 6>> llt(M);
-    if (llt.info() == Eigen::Success) continue;
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(M);
-    const Eigen::Matrix<double, 6, 1> lam = es.eigenvalues().cwiseMax(0.0);
-    M.noalias() = es.eigenvectors() * lam.asDiagonal() * es.eigenvectors().transpose();
-    ++changed;
-  }
-  scatter_blocks(hb);
-  return changed;
+  return assemble(HessianMode::Projected, 1.0, nullptr, hb);
 }
 
-double BarrierModel::max_step(const double* x, const double* E, const double* p, double eps_w, double t_cap) const {
+void BarrierModel::slacks(double* c) const {
+  for (int f = 0; f < m_; ++f) c[f] = scratch_[static_cast<size_t>(f) * kFaceBlock];
+}
+
+double BarrierModel::max_step(const double* x, const double* E, const double* p, double eps_w, double t_cap,
+                              int* argmin) const {
   std::vector<double> P(3 * n_);
   for (int i = 0; i < n_; ++i)
     for (int d = 0; d < 3; ++d) P[3 * i + d] = p[2 * i] * E[6 * i + d] + p[2 * i + 1] * E[6 * i + 3 + d];
   const Faces& F = p_.faces();
   const double s = s_;
   double part[kChunks];
-#pragma omp parallel for schedule(static)
+  int parg[kChunks];
+#pragma omp parallel for schedule(static) if (m_ >= kParallelFaces)
   for (int c = 0; c < kChunks; ++c) {
     int lo, hi;
     chunk_range(m_, c, lo, hi);
     double tm = t_cap;
+    int am = -1;
     for (int f = lo; f < hi; ++f) {
       const double *a = x + 3 * F(f, 0), *b = x + 3 * F(f, 1), *cc = x + 3 * F(f, 2);
       const double *pa = P.data() + 3 * F(f, 0), *pb = P.data() + 3 * F(f, 1), *pc = P.data() + 3 * F(f, 2);
@@ -311,12 +342,16 @@ double BarrierModel::max_step(const double* x, const double* E, const double* p,
       const double d1 = det3(pa, b, cc) + det3(a, pb, cc) + det3(a, b, pc);
       const double d2 = det3(pa, pb, cc) + det3(pa, b, pc) + det3(a, pb, pc);
       const double d3 = det3(pa, pb, pc);
-      tm = std::min(tm, first_positive_root(s * d0 - eps_w, s * d1, s * d2, s * d3, tm));
+      const double t = first_positive_root(s * d0 - eps_w, s * d1, s * d2, s * d3, tm);
+      if (t < tm) tm = t, am = f;
     }
-    part[c] = tm;
+    part[c] = tm, parg[c] = am;
   }
   double tm = t_cap;
-  for (int c = 0; c < kChunks; ++c) tm = std::min(tm, part[c]);
+  int am = -1;
+  for (int c = 0; c < kChunks; ++c)
+    if (part[c] < tm) tm = part[c], am = parg[c];
+  if (argmin) *argmin = am;
   return tm;
 }
 

@@ -43,6 +43,8 @@ void tangent_bases(const double* x, int n, double* E);
 /// y = R_x(t p) (see above), y and x may not alias.
 void retract(const double* x, const double* E, const double* p, double t, int n, double* y);
 
+enum class HessianMode { Exact, Capped, Projected };
+
 class BarrierModel {
  public:
   explicit BarrierModel(const SphereProblem& problem);
@@ -61,17 +63,29 @@ class BarrierModel {
 
   /// Derivatives at x (on the sphere) in the tangent bases E, split into the objective part and
   /// the barrier part at mu = 1: grad Phi = gf + mu gb, Hess Phi = Hf + mu Hb. gf and gb have
-  /// 2n entries; the Hessians are stored as values on the fixed pattern (pattern()), with the
-  /// objective's diagonal separately: hf (n entries, Hf = diag(hf_i I_2)) and hb (values of Hb).
-  /// project: PSD-project every face block and clamp hf at 0 (else: the exact Hessian).
-  /// The face blocks are kept (until the next call) for projected().
+  /// 2n entries; Hf = diag(hf_i I_2) (n entries); hb: values of Hb on the fixed pattern
+  /// (pattern()). project: PSD-project every face block and clamp hf at 0 (else: exact).
+  /// The per-face data are kept (until the next call) for assemble(), slacks() and projected().
   void derivatives(const double* x, const double* E, double eps_w, bool project, double* gf, double* gb,
                    double* hf, double* hb) const;
 
-  /// After derivatives(..., project = false): the PSD-projected Hessian from the kept face
-  /// blocks (projected in place): hf = max(hf_exact, 0) (may alias hf_exact), hb = sum of the
-  /// projected blocks. Returns the number of face blocks that were not PSD.
+  /// hb = the barrier Hessian mu * sum_f (G G^T / D^2 + K / D) from the kept face data
+  /// (K = s (det I - T)), with per-face modifications:
+  ///  - Exact: none;
+  ///  - Capped: for a face with mu / D > cap[f] (the multiplier estimate mu / D far above cap, i.e.
+  ///    the face much nearer its bound than the central path puts it) the negative eigenvalues of
+  ///    K are weighted by cap[f] instead of mu / D, which bounds the barrier's negative curvature
+  ///    at the multiplier level;
+  ///  - Projected: every face block projected onto the PSD cone.
+  /// Returns the number of faces modified.
+  int assemble(HessianMode mode, double mu, const double* cap, double* hb) const;
+
+  /// After derivatives(..., project = false): hf = max(hf_exact, 0) (may alias hf_exact) and hb =
+  /// the projected barrier Hessian at mu = 1. Returns the number of face blocks that were not PSD.
   int projected(const double* hf_exact, double* hf, double* hb) const;
+
+  /// Slacks c_f = s det_f - eps_w (m entries) of the kept face data.
+  void slacks(double* c) const;
 
   /// The lower triangle (row >= column) of the 2n x 2n pattern (all 2x2 vertex and edge blocks),
   /// compressed column; values() of a matrix built from it line up with the hb of derivatives().
@@ -85,7 +99,9 @@ class BarrierModel {
   /// det is a cubic in t); t_cap when no face reaches the bound before t_cap. Since
   /// normalisation divides det by |v_a(t)||v_b(t)||v_c(t)| >= 1, this is an upper bound of the
   /// feasible step for eps_w > 0, and exact for the sign (every det stays > 0 up to it).
-  double max_step(const double* x, const double* E, const double* p, double eps_w, double t_cap) const;
+  /// argmin (optional): the face that bounds the step, or -1.
+  double max_step(const double* x, const double* E, const double* p, double eps_w, double t_cap,
+                  int* argmin = nullptr) const;
 
  private:
   const SphereProblem& p_;
@@ -96,8 +112,8 @@ class BarrierModel {
   // For face f: value position of local entry (K, L) of its 6x6 block (K = 2k + alpha over the
   // corners k), or -1 where the global entry is in the upper triangle.
   std::vector<std::array<int, 36>> face_pos_;
-  void scatter_blocks(double* hb) const;
-  mutable std::vector<double> scratch_;  // per-face blocks, filled in parallel, scattered serially
+  mutable std::vector<double> scratch_;  // per-face data (slack, gradient, K), filled in parallel
+  mutable std::vector<double> blocks_;   // per-face Hessian blocks of assemble()
 };
 
 /// Smallest root in (0, t_cap] of q(t) = c0 + c1 t + c2 t^2 + c3 t^3 with c0 > 0, or t_cap when

@@ -1,0 +1,291 @@
+// Conformance of every back-end to the contract of solvers/api/solver.hpp, written once and run for
+// each back-end by name (and for the extra formulations a back-end offers). A back-end that is not
+// compiled into this build is skipped. Adding a back-end = adding its name to kBackends.
+//
+// The contract checked: (a) a problem with a known optimum is solved to it with a certified map;
+// (b) from a valid start the result has no flipped face and a lower objective; (c) from a folded
+// start the back-end either refuses (InvalidStart) or repairs it to a certified map; (d) at
+// max_iterations = 1 it reports IterationLimit and returns a certified map or end state Invalid;
+// (e) the summary is filled in. Throughout: a result is never claimed valid unless an independent
+// certificate of summary.X says so.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <ostream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "init_maps.hpp"
+#include "shapes.hpp"
+#include "solver.hpp"
+
+namespace {
+
+using namespace sm;
+
+// Every back-end, by its registry name.
+const char* const kBackends[] = {"ipopt", "nlopt", "ceres", "newton"};
+
+struct Variant {
+  std::string backend;
+  std::vector<std::pair<std::string, std::string>> options;  // extra backend_options
+  std::string label;                                          // test-name suffix
+};
+
+void PrintTo(const Variant& v, std::ostream* os) {
+  *os << v.backend;
+  for (const auto& [k, val] : v.options) *os << " " << k << "=" << val;
+}
+
+std::vector<Variant> variants() {
+  std::vector<Variant> v;
+  for (const char* name : kBackends) v.push_back({name, {}, name});
+  // Other formulations of the same back-end, held to the same contract.
+  v.push_back({"nlopt", {{"algorithm", "auglag-lbfgs"}}, "nlopt_auglag_lbfgs"});
+  v.push_back({"nlopt", {{"algorithm", "slsqp"}}, "nlopt_slsqp"});
+  return v;
+}
+
+Points rotated(const Points& X, double angle) {
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(angle, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  return X * R.transpose();
+}
+
+class Conformance : public testing::TestWithParam<Variant> {
+ protected:
+  void SetUp() override {
+    backend_ = create_backend(GetParam().backend);
+    if (!backend_) GTEST_SKIP() << "back-end " << GetParam().backend << " is not compiled into this build";
+  }
+  SolverOptions options() const {
+    SolverOptions o;
+    o.backend_options = GetParam().options;
+    return o;
+  }
+  SolverSummary solve(const SphereProblem& p, const Points& start, const SolverOptions& o) {
+    return backend_->solve(p, start, o);
+  }
+  // The honesty rule, checked on every result: the summary's certificate is the one an independent
+  // certification of summary.X gives, and any end state but Invalid means a certified map.
+  static void expect_honest(const SphereProblem& p, const SolverSummary& s) {
+    ASSERT_EQ(s.X.rows(), p.num_vertices());
+    const Certificate c = certify_sphere_map(p.faces(), s.X);
+    EXPECT_EQ(c.valid, s.certificate.valid) << c.report();
+    if (s.end_state != EndState::Invalid) {
+      EXPECT_TRUE(c.valid) << "end state " << to_string(s.end_state) << " but the map is not valid:\n" << c.report();
+    } else {
+      EXPECT_FALSE(c.valid);
+      EXPECT_NE(s.status, SolveStatus::Converged) << "converged, yet no valid map";
+    }
+    if (c.valid) {
+      EXPECT_NEAR(s.final_objective, p.objective(s.X.data()), 1e-9 * (1 + std::abs(s.final_objective)));
+    }
+  }
+  std::unique_ptr<Backend> backend_;
+};
+
+// (a) Target = the icosphere itself (a valid map): the optimum is the target, objective 0.
+TEST_P(Conformance, KnownOptimumFromRotatedStart) {
+  const TriMesh ico = shapes::icosphere(2);
+  SphereProblem p(ico.F, ico.V, 1e-3);
+  const Points start = rotated(ico.V, 0.3);
+  ASSERT_TRUE(certify_sphere_map(ico.F, start).valid);
+  const SolverSummary s = solve(p, start, options());
+  expect_honest(p, s);
+  EXPECT_TRUE(s.status == SolveStatus::Converged || s.status == SolveStatus::Acceptable)
+      << to_string(s.status) << ": " << s.message;
+  EXPECT_TRUE(s.certificate.valid) << s.certificate.report();
+  EXPECT_LT(s.final_objective, 1e-4) << s.message;
+  EXPECT_GT(s.initial_objective, 1.0);
+  double dev = 0;
+  for (Eigen::Index i = 0; i < s.X.rows(); ++i) dev = std::max(dev, std::abs(s.X.row(i).norm() - 1.0));
+  EXPECT_LT(dev, 1e-12);
+  EXPECT_LT((s.X - ico.V).cwiseAbs().maxCoeff(), 1e-2);
+}
+
+// (b) A bumpy sphere from a valid initial map: no flipped face, objective below the start's.
+TEST_P(Conformance, BumpySphereFromValidStartImproves) {
+  const TriMesh m = shapes::bumpy_sphere(2, 0.3, 7);
+  const Points target = central_projection(m, surface_centroid(m));
+  const Points start = rotated(target, 0.5);  // a rotation of a valid map is valid
+  ASSERT_TRUE(certify_sphere_map(m.F, start).valid);
+  SphereProblem p(m.F, target, 1e-3);
+  const SolverSummary s = solve(p, start, options());
+  expect_honest(p, s);
+  EXPECT_TRUE(s.certificate.valid) << s.message;
+  EXPECT_EQ(s.certificate.flipped_faces, 0);
+  EXPECT_EQ(s.certificate.degenerate_faces, 0);
+  EXPECT_LT(s.final_objective, s.initial_objective) << s.message;
+  EXPECT_NE(s.end_state, EndState::Start);
+}
+
+// (c) A start with a fold (two adjacent vertices swapped): refused, or repaired to a certified map;
+// never a result claimed valid that is not.
+TEST_P(Conformance, FoldedStartIsRefusedOrRepaired) {
+  const TriMesh m = shapes::bumpy_sphere(2, 0.3, 7);
+  const Points target = central_projection(m, surface_centroid(m));
+  Points start = target;
+  ASSERT_TRUE(certify_sphere_map(m.F, start).valid);
+  const int a = m.F(0, 0), b = m.F(0, 1);
+  start.row(a).swap(start.row(b));
+  const Certificate c0 = certify_sphere_map(m.F, start);
+  ASSERT_FALSE(c0.valid);
+  ASSERT_GT(c0.flipped_faces, 0);
+  SphereProblem p(m.F, target, 1e-3);
+  const SolverSummary s = solve(p, start, options());
+  expect_honest(p, s);
+  const bool repaired = certify_sphere_map(m.F, s.X).valid;
+  EXPECT_TRUE(s.status == SolveStatus::InvalidStart || repaired)
+      << "status " << to_string(s.status) << ", end state " << to_string(s.end_state) << ": " << s.message;
+  if (s.status == SolveStatus::InvalidStart && !repaired) {
+    EXPECT_EQ(s.end_state, EndState::Invalid);
+  }
+}
+
+// (d) max_iterations = 1: IterationLimit, and a certified map or end state Invalid.
+TEST_P(Conformance, OneIterationReportsIterationLimit) {
+  const TriMesh m = shapes::bumpy_sphere(2, 0.3, 7);
+  const Points target = central_projection(m, surface_centroid(m));
+  const Points start = rotated(target, 0.8);
+  SphereProblem p(m.F, target, 1e-3);
+  SolverOptions o = options();
+  o.max_iterations = 1;
+  const SolverSummary s = solve(p, start, o);
+  expect_honest(p, s);
+  EXPECT_EQ(s.status, SolveStatus::IterationLimit) << to_string(s.status) << ": " << s.message;
+  EXPECT_LE(s.iterations, 1);
+  EXPECT_TRUE(s.certificate.valid || s.end_state == EndState::Invalid);
+  EXPECT_NE(s.end_state, EndState::Invalid);  // the start is valid, so at worst it comes back
+}
+
+// (e) The summary is filled in; trace and progress when asked, no trace when not.
+TEST_P(Conformance, SummaryFieldsAreFilled) {
+  const TriMesh ico = shapes::icosphere(1);
+  SphereProblem p(ico.F, ico.V, 1e-3);
+  const Points start = rotated(ico.V, 0.2);
+  SolverOptions o = options();
+  o.keep_trace = true;
+  int calls = 0;
+  o.progress = [&](const IterationRecord&) { ++calls; };
+  const SolverSummary s = solve(p, start, o);
+  expect_honest(p, s);
+  EXPECT_EQ(s.backend, GetParam().backend);
+  EXPECT_FALSE(s.native_status.empty());
+  EXPECT_FALSE(s.message.empty());
+  EXPECT_GT(s.iterations, 0);
+  EXPECT_GT(s.time_s, 0.0);
+  EXPECT_FALSE(s.trace.empty());
+  EXPECT_GT(calls, 0);
+  EXPECT_FALSE(s.options_used.empty());
+  EXPECT_NEAR(s.initial_objective, p.objective(start.data()), 1e-12);
+  EXPECT_NE(s.status, SolveStatus::NotRun);
+  for (size_t k = 1; k < s.trace.size(); ++k) EXPECT_GE(s.trace[k].time_s, s.trace[k - 1].time_s);
+
+  o.keep_trace = false;
+  o.progress = nullptr;
+  const SolverSummary t = solve(p, start, o);
+  EXPECT_TRUE(t.trace.empty());
+  EXPECT_TRUE(t.certificate.valid);
+}
+
+// A non-star-shaped mesh from the Tutte start (valid, but clustered: many faces below eps).
+TEST_P(Conformance, BentTubeFromTutteStartEndsValidAndBelowStart) {
+  const TriMesh tube = shapes::bent_tube(24, 10, 6.0, 0.4, 3.5);
+  const Points target = central_projection(tube, surface_centroid(tube));
+  const InitResult init = initial_map(tube, target, InitMethod::Tutte);
+  ASSERT_TRUE(init.success) << init.message;
+  SphereProblem p(tube.F, target, 1e-3);
+  const SolverSummary s = solve(p, init.X, options());
+  expect_honest(p, s);
+  EXPECT_TRUE(s.certificate.valid) << s.message;
+  EXPECT_EQ(s.certificate.flipped_faces, 0);
+  EXPECT_LT(s.final_objective, s.initial_objective) << s.message;
+}
+
+TEST_P(Conformance, UnknownBackendOptionThrows) {
+  const TriMesh ico = shapes::icosphere(1);
+  SphereProblem p(ico.F, ico.V, 1e-3);
+  SolverOptions o = options();
+  o.backend_options.push_back({"no_such_option_anywhere", "1"});
+  EXPECT_THROW(solve(p, ico.V, o), std::invalid_argument);
+}
+
+TEST_P(Conformance, RegisteredUnderItsName) {
+  bool listed = false;
+  for (const auto& b : available_backends()) listed |= b.name == GetParam().backend;
+  EXPECT_TRUE(listed);
+  EXPECT_EQ(backend_->info().name, GetParam().backend);
+}
+
+INSTANTIATE_TEST_SUITE_P(AllBackends, Conformance, testing::ValuesIn(variants()),
+                         [](const testing::TestParamInfo<Variant>& info) { return info.param.label; });
+
+// --- Back-end specific promises that the contract leaves open: size limits and formulations.
+
+bool has(const SolverSummary& s, const std::string& key, const std::string& value) {
+  for (const auto& kv : s.options_used)
+    if (kv.first == key && kv.second == value) return true;
+  return false;
+}
+
+TEST(NloptLimits, DenseFormulationsAreRefusedAboveTheirSizeLimit) {
+  auto b = create_backend("nlopt");
+  if (!b) GTEST_SKIP() << "nlopt is not compiled into this build";
+  const TriMesh ico = shapes::icosphere(3);  // 642 vertices > slsqp_max_vertices = 400
+  SphereProblem p(ico.F, ico.V, 1e-3);
+  const Points start = rotated(ico.V, 0.1);
+  SolverOptions o;
+  o.backend_options = {{"algorithm", "slsqp"}};
+  SolverSummary s = b->solve(p, start, o);
+  EXPECT_EQ(s.status, SolveStatus::Failed);
+  EXPECT_EQ(s.native_status, "refused_size_limit");
+  EXPECT_NE(s.message.find("slsqp_max_vertices"), std::string::npos) << s.message;
+  EXPECT_EQ(s.end_state, EndState::Start);
+  EXPECT_TRUE(s.certificate.valid);
+  EXPECT_TRUE(has(s, "constraint_mode", "exact"));
+
+  o.backend_options = {{"algorithm", "auglag-lbfgs"}, {"max_dense_mib", "1"}};
+  s = b->solve(p, start, o);
+  EXPECT_EQ(s.status, SolveStatus::Failed);
+  EXPECT_EQ(s.native_status, "refused_size_limit");
+  EXPECT_NE(s.message.find("max_dense_mib"), std::string::npos) << s.message;
+  EXPECT_EQ(s.iterations, 0);
+
+  o.backend_options = {};
+  s = b->solve(p, start, o);
+  EXPECT_TRUE(has(s, "constraint_mode", "barrier"));
+  EXPECT_TRUE(has(s, "algorithm", "barrier-lbfgs"));
+  EXPECT_TRUE(s.certificate.valid);
+
+  o.backend_options = {{"algorithm", "no-such-algorithm"}};
+  EXPECT_THROW(b->solve(p, start, o), std::invalid_argument);
+}
+
+// The barrier back-ends and the exact ones solve the same problem: on a bent tube (its projection is
+// not a valid map, so the optimum is not trivial) from the Tutte start, no back-end ends more than
+// 10% above Ipopt's objective (local optima may differ, so the bound is one-sided and loose).
+TEST(CrossBackend, NoBackendEndsFarAboveIpopt) {
+  auto ref = create_backend("ipopt");
+  if (!ref) GTEST_SKIP() << "ipopt is not compiled into this build";
+  const TriMesh m = shapes::bent_tube(24, 10, 6.0, 0.4, 3.5);
+  const Points target = central_projection(m, surface_centroid(m));
+  const InitResult init = initial_map(m, target, InitMethod::Tutte);
+  ASSERT_TRUE(init.success);
+  SphereProblem p(m.F, target, 1e-3);
+  const SolverSummary r = ref->solve(p, init.X, SolverOptions{});
+  ASSERT_TRUE(r.certificate.valid);
+  for (const Variant& v : variants()) {
+    auto b = create_backend(v.backend);
+    if (!b || v.backend == "ipopt") continue;
+    SolverOptions o;
+    o.backend_options = v.options;
+    o.max_iterations = 100000;
+    const SolverSummary s = b->solve(p, init.X, o);
+    EXPECT_TRUE(s.certificate.valid) << v.label << ": " << s.message;
+    EXPECT_LT(s.final_objective, 1.10 * r.final_objective) << v.label << ": " << s.message;
+  }
+}
+
+}  // namespace

@@ -1,0 +1,369 @@
+// The native barrier-Newton back-end: its derivatives against finite differences, its feasible
+// step bound, and solves with known answers (and against Ipopt) through the registry.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <Eigen/Geometry>
+#include <cmath>
+#include <random>
+
+#include "init_maps.hpp"
+#include "newton_barrier.hpp"
+#include "shapes.hpp"
+#include "solver.hpp"
+
+namespace {
+
+using namespace sm;
+
+Points rotated(const Points& X, double angle) {
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(angle, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  return X * R.transpose();
+}
+
+// X with every point moved by a random tangent offset of size ~amp, normalised.
+Points jittered(const Points& X, double amp, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  Points Y = X;
+  for (Eigen::Index i = 0; i < Y.rows(); ++i) {
+    Eigen::Vector3d d(nd(rng), nd(rng), nd(rng));
+    Y.row(i) += amp * d.transpose();
+    Y.row(i).normalize();
+  }
+  return Y;
+}
+
+double min_scaled_det(const SphereProblem& p, const Points& X) {
+  std::vector<double> d(p.num_faces());
+  p.face_dets(X.data(), d.data());
+  return p.orientation_scale() * *std::min_element(d.begin(), d.end());
+}
+
+// Dense symmetric matrix from the model's lower-triangle values: diag(hf_i I_2) + mu * hb.
+Eigen::MatrixXd dense_hessian(const newton::BarrierModel& model, const std::vector<double>& hf,
+                              const std::vector<double>& hb, double mu) {
+  Eigen::SparseMatrix<double> L = model.pattern();
+  std::copy(hb.begin(), hb.end(), L.valuePtr());
+  const int N = static_cast<int>(L.rows());
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(N, N);
+  for (int c = 0; c < N; ++c)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(L, c); it; ++it) {
+      H(it.row(), c) += mu * it.value();
+      if (it.row() != c) H(c, it.row()) += mu * it.value();
+    }
+  for (int i = 0; i < N / 2; ++i) H(2 * i, 2 * i) += hf[i], H(2 * i + 1, 2 * i + 1) += hf[i];
+  return H;
+}
+
+struct SmallCase {
+  TriMesh mesh;
+  Points target, x;
+};
+
+SmallCase small_case() {
+  SmallCase c;
+  c.mesh = shapes::bumpy_sphere(1, 0.3, 7u);
+  c.target = central_projection(c.mesh, surface_centroid(c.mesh));
+  c.x = jittered(rotated(c.target, 0.25), 0.01, 3u);
+  return c;
+}
+
+TEST(NewtonBarrier, TangentBasesAreOrthonormalAndRightHanded) {
+  const TriMesh m = shapes::icosphere(2);
+  std::vector<double> E(6 * m.num_vertices());
+  newton::tangent_bases(m.V.data(), m.num_vertices(), E.data());
+  for (int i = 0; i < m.num_vertices(); ++i) {
+    const Eigen::Vector3d v = m.V.row(i).transpose();
+    const Eigen::Vector3d e1(E[6 * i], E[6 * i + 1], E[6 * i + 2]), e2(E[6 * i + 3], E[6 * i + 4], E[6 * i + 5]);
+    EXPECT_NEAR(e1.norm(), 1, 1e-14);
+    EXPECT_NEAR(e2.norm(), 1, 1e-14);
+    EXPECT_NEAR(e1.dot(e2), 0, 1e-14);
+    EXPECT_NEAR(e1.dot(v), 0, 1e-14);
+    EXPECT_LT((e1.cross(e2) - v).norm(), 1e-14);
+  }
+}
+
+// Gradient and exact Hessian of p -> Phi(R_x(p)) at p = 0 against finite differences, for both
+// objective forms.
+TEST(NewtonBarrier, DerivativesMatchFiniteDifferences) {
+  const SmallCase c = small_case();
+  const int n = c.mesh.num_vertices(), N = 2 * n;
+  for (ObjectiveForm form : {ObjectiveForm::Quadratic, ObjectiveForm::Linear}) {
+    SphereProblem prob(c.mesh.F, c.target, 1e-3, ConstraintMode::PerFace, form);
+    newton::BarrierModel model(prob);
+    ASSERT_GT(min_scaled_det(prob, c.x), 0.05);
+    const double mu = 0.05, eps_w = 1e-3;
+    std::vector<double> E(6 * n), gf(N), gb(N), hf(n), hb(model.nnz()), y(3 * n);
+    newton::tangent_bases(c.x.data(), n, E.data());
+    model.derivatives(c.x.data(), E.data(), eps_w, false, gf.data(), gb.data(), hf.data(), hb.data());
+    auto phi = [&](const Eigen::VectorXd& p) {
+      newton::retract(c.x.data(), E.data(), p.data(), 1.0, n, y.data());
+      return model.value(y.data(), mu, eps_w);
+    };
+    const double phi0 = phi(Eigen::VectorXd::Zero(N));
+    ASSERT_TRUE(std::isfinite(phi0));
+
+    // gradient: central differences
+    const double hg = 1e-6;
+    double gmax = 0, gerr = 0;
+    for (int k = 0; k < N; ++k) {
+      Eigen::VectorXd e = Eigen::VectorXd::Zero(N);
+      e[k] = hg;
+      const double fd = (phi(e) - phi(-e)) / (2 * hg);
+      const double an = gf[k] + mu * gb[k];
+      gmax = std::max(gmax, std::abs(an));
+      gerr = std::max(gerr, std::abs(fd - an));
+    }
+    EXPECT_LT(gerr, 1e-6 * std::max(1.0, gmax)) << to_string(form);
+
+    // Hessian: second differences of Phi
+    const Eigen::MatrixXd H = dense_hessian(model, hf, hb, mu);
+    const double hh = 1e-4;
+    double herr = 0;
+    for (int i = 0; i < N; ++i)
+      for (int j = i; j < N; ++j) {
+        Eigen::VectorXd ei = Eigen::VectorXd::Zero(N), ej = Eigen::VectorXd::Zero(N);
+        ei[i] = hh, ej[j] = hh;
+        const double fd = (phi(ei + ej) - phi(ei - ej) - phi(ej - ei) + phi(-ei - ej)) / (4 * hh * hh);
+        herr = std::max(herr, std::abs(fd - H(i, j)));
+      }
+    EXPECT_LT(herr, 1e-4 * std::max(1.0, H.cwiseAbs().maxCoeff())) << to_string(form);
+
+    // The projected Hessian is PSD and no lower than the exact one along the faces' blocks.
+    std::vector<double> hfp(n), hbp(model.nnz());
+    model.projected(hf.data(), hfp.data(), hbp.data());
+    const Eigen::MatrixXd Hp = dense_hessian(model, hfp, hbp, mu);
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Hp);
+    EXPECT_GT(es.eigenvalues().minCoeff(), -1e-9 * Hp.cwiseAbs().maxCoeff());
+  }
+}
+
+TEST(NewtonBarrier, FirstPositiveRoot) {
+  // q(t) = (1 - t)(2 - t)(3 - t) = 6 - 11 t + 6 t^2 - t^3: first root 1
+  EXPECT_NEAR(newton::first_positive_root(6, -11, 6, -1, 5), 1.0, 1e-12);
+  EXPECT_LT(newton::first_positive_root(6, -11, 6, -1, 5), 1.0);
+  // no root below the cap
+  EXPECT_EQ(newton::first_positive_root(6, -11, 6, -1, 0.5), 0.5);
+  // q = 1 + t^3 > 0 on t > 0
+  EXPECT_EQ(newton::first_positive_root(1, 0, 0, 1, 10), 10);
+  // touching from above then crossing: q = (t - 1)^2 (2 - t) + 1e-3 has a dip near 1, no root before
+  // t ~ 2.0005
+  const double r = newton::first_positive_root(2 + 1e-3, -5, 4, -1, 3);
+  EXPECT_NEAR(r, 2.0 + 1e-3, 2e-5);
+  // linear and quadratic degenerate cases
+  EXPECT_NEAR(newton::first_positive_root(1, -2, 0, 0, 5), 0.5, 1e-12);
+  EXPECT_NEAR(newton::first_positive_root(1, 0, -4, 0, 5), 0.5, 1e-12);
+}
+
+// max_step keeps every det above eps along the whole straight step: check on a fine grid.
+TEST(NewtonBarrier, MaxStepKeepsEveryDetAboveEps) {
+  const SmallCase c = small_case();
+  const int n = c.mesh.num_vertices();
+  SphereProblem prob(c.mesh.F, c.target, 1e-3);
+  newton::BarrierModel model(prob);
+  std::vector<double> E(6 * n), p(2 * n);
+  newton::tangent_bases(c.x.data(), n, E.data());
+  std::mt19937 rng(5);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  for (double& v : p) v = 0.5 * nd(rng);
+  const double eps_w = 0.2;
+  const double t = model.max_step(c.x.data(), E.data(), p.data(), eps_w, 10.0);
+  ASSERT_LT(t, 10.0);
+  ASSERT_GT(t, 0.0);
+  const double s = prob.orientation_scale();
+  auto min_unnormalised = [&](double tt) {
+    double mn = 1e300;
+    for (int f = 0; f < prob.num_faces(); ++f) {
+      Eigen::Vector3d P[3];
+      for (int k = 0; k < 3; ++k) {
+        const int i = c.mesh.F(f, k);
+        for (int d = 0; d < 3; ++d)
+          P[k][d] = c.x(i, d) + tt * (p[2 * i] * E[6 * i + d] + p[2 * i + 1] * E[6 * i + 3 + d]);
+      }
+      mn = std::min(mn, s * P[0].dot(P[1].cross(P[2])));
+    }
+    return mn;
+  };
+  for (int k = 0; k <= 1000; ++k) EXPECT_GT(min_unnormalised(t * k / 1000.0), eps_w);
+  EXPECT_LT(min_unnormalised(t * 1.001), eps_w + 1e-9);
+}
+
+TEST(Newton, RegisteredWithCapabilities) {
+  bool found = false;
+  for (const auto& b : available_backends())
+    if (b.name == "newton") found = b.exact_hessian && b.sparse && b.feasible_iterates && !b.handles_equalities;
+  EXPECT_TRUE(found);
+  EXPECT_NE(create_backend("newton"), nullptr);
+}
+
+// Target = the icosphere itself: the start is the optimum.
+TEST(Newton, StartAtTheOptimumConvergesImmediately) {
+  const TriMesh ico = shapes::icosphere(3);
+  SphereProblem p(ico.F, ico.V, 1e-3);
+  SolverSummary s = create_backend("newton")->solve(p, ico.V, SolverOptions{});
+  EXPECT_EQ(s.status, SolveStatus::Converged) << s.message;
+  EXPECT_EQ(s.native_status, "newton_converged");
+  EXPECT_EQ(s.end_state, EndState::FinalIterate);
+  EXPECT_TRUE(s.certificate.valid);
+  EXPECT_LT(s.final_objective, 1e-8);
+  EXPECT_LE(s.iterations, 3);
+}
+
+TEST(Newton, RecoversKnownOptimumFromRotatedStart) {
+  const TriMesh ico = shapes::icosphere(2);
+  SphereProblem p(ico.F, ico.V, 1e-3);
+  const Points start = rotated(ico.V, 0.3);
+  SolverSummary s = create_backend("newton")->solve(p, start, SolverOptions{});
+  EXPECT_EQ(s.status, SolveStatus::Converged) << s.message;
+  EXPECT_TRUE(s.certificate.valid);
+  EXPECT_NEAR(s.final_objective, 0.0, 1e-6);
+  EXPECT_LT((s.X - ico.V).cwiseAbs().maxCoeff(), 1e-3);
+}
+
+// A problem with active orientation constraints at the optimum: target = the central projection
+// of a bumpy sphere (uneven faces), eps_fraction = 0.75 (faces below 3/4 of the mean size are
+// bound), start = the uniform icosphere of the same connectivity.
+struct ActiveCase {
+  TriMesh mesh;
+  Points target, start;
+};
+ActiveCase active_case() {
+  ActiveCase c;
+  c.mesh = shapes::bumpy_sphere(3, 0.4, 7u);
+  c.target = central_projection(c.mesh, surface_centroid(c.mesh));
+  c.start = rotated(shapes::icosphere(3).V, 0.3);
+  return c;
+}
+
+TEST(Newton, ActiveConstraintsConvergeValidAndMatchIpopt) {
+  const ActiveCase c = active_case();
+  ASSERT_EQ(c.start.rows(), c.target.rows());
+  ASSERT_TRUE(certify_sphere_map(c.mesh.F, c.start).valid);
+  SphereProblem p(c.mesh.F, c.target, 0.75);
+  ASSERT_GT(min_scaled_det(p, c.start), p.eps_fraction());
+  ASSERT_LT(min_scaled_det(p, c.target), p.eps_fraction());  // the target itself is infeasible
+  int calls = 0;
+  SolverOptions o;
+  o.progress = [&](const IterationRecord&) { ++calls; };
+  SolverSummary s = create_backend("newton")->solve(p, c.start, o);
+  EXPECT_EQ(s.status, SolveStatus::Converged) << s.message;
+  EXPECT_EQ(s.end_state, EndState::FinalIterate);
+  EXPECT_TRUE(s.certificate.valid) << s.certificate.report();
+  EXPECT_LT(s.final_objective, s.initial_objective);
+  // every iterate feasible (the trace records the violation of det >= eps at each), mu monotone
+  ASSERT_FALSE(s.trace.empty());
+  EXPECT_EQ(calls, static_cast<int>(s.trace.size()));
+  EXPECT_EQ(static_cast<int>(s.trace.size()), s.iterations + 1);
+  for (const auto& r : s.trace) EXPECT_EQ(r.constraint_violation, 0.0);
+  for (size_t k = 1; k < s.trace.size(); ++k) EXPECT_LE(s.trace[k].mu, s.trace[k - 1].mu);
+  EXPECT_GE(min_scaled_det(p, s.X), p.eps_fraction() * (1 - 1e-9));
+  EXPECT_LT(min_scaled_det(p, s.X), p.eps_fraction() * 1.01);  // some constraints are active
+
+  auto ipopt = create_backend("ipopt");
+  if (!ipopt) GTEST_SKIP() << "ipopt not compiled in";
+  // Ipopt's objective carries a bias of about (active constraints) x (its final mu ~ tol / 10);
+  // with f ~ 5e-3 that is ~1e-3 relative at tol = 1e-6, so compare at a tight tolerance.
+  SolverOptions oi;
+  oi.tolerance = 1e-10;
+  SolverSummary si = ipopt->solve(p, c.start, oi);
+  ASSERT_EQ(si.status, SolveStatus::Converged) << si.message;
+  EXPECT_NEAR(s.final_objective, si.final_objective, 1e-4 * std::abs(si.final_objective));
+}
+
+// The Paper mode (three identical rows per face) and the linear objective form state the same
+// problem: the same optimum.
+TEST(Newton, PaperModeAndLinearFormGiveTheSameOptimum) {
+  const ActiveCase c = active_case();
+  SphereProblem p(c.mesh.F, c.target, 0.75);
+  SphereProblem pp(c.mesh.F, c.target, 0.75, ConstraintMode::Paper);
+  SphereProblem pl(c.mesh.F, c.target, 0.75, ConstraintMode::PerFace, ObjectiveForm::Linear);
+  auto b = create_backend("newton");
+  const SolverSummary s = b->solve(p, c.start, SolverOptions{});
+  const SolverSummary sp = b->solve(pp, c.start, SolverOptions{});
+  const SolverSummary sl = b->solve(pl, c.start, SolverOptions{});
+  ASSERT_EQ(s.status, SolveStatus::Converged) << s.message;
+  ASSERT_EQ(sp.status, SolveStatus::Converged) << sp.message;
+  ASSERT_EQ(sl.status, SolveStatus::Converged) << sl.message;
+  EXPECT_NEAR(sp.final_objective, s.final_objective, 1e-9);
+  EXPECT_NEAR(sl.final_objective, s.final_objective, 1e-6 * s.final_objective);
+  EXPECT_TRUE(sp.certificate.valid);
+  EXPECT_TRUE(sl.certificate.valid);
+}
+
+TEST(Newton, IterationLimitIsReportedAndMapStaysValid) {
+  const TriMesh m = shapes::bumpy_sphere(2, 0.3, 7u);
+  const Points target = central_projection(m, surface_centroid(m));
+  const Points start = rotated(target, 0.8);
+  SphereProblem p(m.F, target, 1e-3);
+  SolverOptions o;
+  o.max_iterations = 2;
+  SolverSummary s = create_backend("newton")->solve(p, start, o);
+  EXPECT_EQ(s.status, SolveStatus::IterationLimit) << s.message;
+  EXPECT_EQ(s.iterations, 2);
+  EXPECT_EQ(s.end_state, EndState::FinalIterate);
+  EXPECT_TRUE(s.certificate.valid);
+  EXPECT_LT(s.final_objective, s.initial_objective);
+}
+
+TEST(Newton, InvalidStartIsRefused) {
+  const TriMesh ico = shapes::icosphere(2);
+  SphereProblem p(ico.F, ico.V, 1e-3);
+  Points start = ico.V;
+  start.col(0) = -start.col(0);  // a reflection: every face flipped
+  SolverSummary s = create_backend("newton")->solve(p, start, SolverOptions{});
+  EXPECT_EQ(s.status, SolveStatus::InvalidStart);
+  EXPECT_EQ(s.iterations, 0);
+  EXPECT_EQ(s.end_state, EndState::Invalid);
+  EXPECT_FALSE(s.certificate.valid);
+}
+
+TEST(Newton, StartBelowEpsIsHandledAndReported) {
+  // A Tutte start clusters: some faces are far below eps_fraction.
+  const TriMesh tube = shapes::bent_tube(24, 10, 6.0, 0.4, 3.5);
+  const Points target = central_projection(tube, surface_centroid(tube));
+  InitResult init = initial_map(tube, target, InitMethod::Tutte);
+  ASSERT_TRUE(init.success) << init.message;
+  SphereProblem p(tube.F, target, 1e-3);
+  const double md = min_scaled_det(p, init.X);
+  SolverSummary s = create_backend("newton")->solve(p, init.X, SolverOptions{});
+  EXPECT_TRUE(s.certificate.valid) << s.certificate.report();
+  EXPECT_LT(s.final_objective, s.initial_objective);
+  if (md <= p.eps_fraction()) {
+    EXPECT_NE(s.message.find("working bound"), std::string::npos) << s.message;
+  }
+  EXPECT_TRUE(s.status == SolveStatus::Converged || s.status == SolveStatus::Acceptable) << s.message;
+}
+
+TEST(Newton, OptionsAreReportedAndBadOptionsThrow) {
+  const TriMesh ico = shapes::icosphere(1);
+  SphereProblem p(ico.F, ico.V, 1e-3);
+  SolverOptions o;
+  o.backend_options = {{"mu_factor", "0.1"}, {"linear_solver", "ldlt"}};
+  SolverSummary s = create_backend("newton")->solve(p, rotated(ico.V, 0.2), o);
+  EXPECT_EQ(s.status, SolveStatus::Converged) << s.message;
+  bool seen_mu = false, seen_reg = false;
+  for (const auto& kv : s.options_used) {
+    if (kv.first == "mu_factor") seen_mu = kv.second == "0.1";
+    if (kv.first == "regularization") seen_reg = true;
+  }
+  EXPECT_TRUE(seen_mu);
+  EXPECT_TRUE(seen_reg);
+  o.backend_options = {{"no_such_option", "1"}};
+  EXPECT_THROW(create_backend("newton")->solve(p, ico.V, o), std::invalid_argument);
+  o.backend_options = {{"mu_factor", "abc"}};
+  EXPECT_THROW(create_backend("newton")->solve(p, ico.V, o), std::invalid_argument);
+}
+
+TEST(Newton, TimeLimitIsReported) {
+  const TriMesh m = shapes::bumpy_sphere(4, 0.3, 7u);
+  const Points target = central_projection(m, surface_centroid(m));
+  SphereProblem p(m.F, target, 1e-3);
+  SolverOptions o;
+  o.time_limit_s = 1e-9;
+  SolverSummary s = create_backend("newton")->solve(p, rotated(target, 0.5), o);
+  EXPECT_EQ(s.status, SolveStatus::TimeLimit) << s.message;
+  EXPECT_TRUE(s.certificate.valid);
+}
+
+}  // namespace
