@@ -2,7 +2,7 @@
 // fresh clone does not: then every test here is skipped with a message saying so). Every mesh is
 // mapped with the defaults (--init auto --solver ipopt) and with --init barycentric, and the
 // result must be a certified-valid map. A wall-clock limit per solve (SM_REGRESSION_TIME_LIMIT,
-// seconds, default 20) keeps CI bounded; a solve stopped by it must still end on a certified map.
+// seconds, default 10) keeps CI bounded; a solve stopped by it must still end on a certified map.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -58,7 +58,7 @@ TEST_P(SharedMeshRegression, CertifiedValidMap) {
   req.init = c.init;
   req.solver = "ipopt";
   const char* limit = std::getenv("SM_REGRESSION_TIME_LIMIT");
-  req.solver_options.time_limit_s = limit ? std::atof(limit) : 20.0;
+  req.solver_options.time_limit_s = limit ? std::atof(limit) : 10.0;
   const ParamRun run = run_param(lm.mesh, req);
   std::cout << c.mesh << " V=" << lm.mesh.num_vertices() << " init=" << to_string(run.init.method)
             << " init_ok=" << run.init.success << " init_it=" << run.init.iterations
