@@ -41,7 +41,7 @@ endif()
 # NLopt back-end (solvers/nlopt): barrier L-BFGS on normalised vertices (default), AUGLAG around
 # L-BFGS and SLSQP on the exact constrained problem (dense, size-limited).
 # NLopt and Ceres back-ends: work in progress (their conformance runs do not yet fit CI time), OFF by default.
-option(SPHEREMORPH_WITH_NLOPT "Build the NLopt back-end" OFF)
+option(SPHEREMORPH_WITH_NLOPT "Build the NLopt back-end" ON)
 if(SPHEREMORPH_WITH_NLOPT)
   find_package(NLopt 2.7 CONFIG REQUIRED)
   add_library(sm_solver_nlopt nlopt/nlopt_backend.cpp)
@@ -53,7 +53,7 @@ endif()
 
 # Ceres back-end (solvers/ceres): vertices on SphereManifold<3>, least-squares objective and a
 # per-face barrier residual, trust region with sparse normal Cholesky.
-option(SPHEREMORPH_WITH_CERES "Build the Ceres back-end" OFF)
+option(SPHEREMORPH_WITH_CERES "Build the Ceres back-end" ON)
 if(SPHEREMORPH_WITH_CERES)
   find_package(Ceres 2.1 CONFIG REQUIRED)
   add_library(sm_solver_ceres ceres/ceres_backend.cpp)

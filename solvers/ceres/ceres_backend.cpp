@@ -486,7 +486,7 @@ class CeresBackend : public Backend {
 
 BackendInfo ceres_backend_info() {
   return {"ceres",
-          "Ceres trust region (LM, sparse normal Cholesky): vertices on SphereManifold<3>, per-face barrier residuals "
+          "Ceres trust region (dogleg, sparse normal Cholesky): vertices on SphereManifold<3>, per-face barrier residuals "
           "that reject steps crossing det = eps (accepted iterates keep every det > 0), continuation on mu",
           false, true, false, false};
 }

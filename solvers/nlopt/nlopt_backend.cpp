@@ -30,7 +30,7 @@
 //
 // "auglag-lbfgs" (constraint_mode=exact). NLOPT_AUGLAG (Birgin-Martinez augmented Lagrangian) on
 //   the exact problem: variables x = the problem's, objective f(x), sphere equalities |v_i|^2 - 1 = 0
-//   (tolerance sphere_tol) and orientation inequalities eps_fraction - s det_f <= 0 (tolerance
+//   (tolerance sphere_tol, 1e-8; the result is normalised anyway) and orientation inequalities eps_fraction - s det_f <= 0 (tolerance
 //   1e-2 eps_fraction, as Ipopt's constr_viol_tol), all with the problem's exact Jacobian. The
 //   subsidiary LD_LBFGS gets its own stopping rule (ftol_rel = local_ftol, plus an absolute one),
 //   without which it runs to maxeval; the outer loop has ftol_rel = tolerance and an absolute test
@@ -41,10 +41,15 @@
 //   about |V| > 2300 per-face, |V| > 1350 in paper mode). It is slow well below that (bunny-502:
 //   about 1e5 evaluations, 80 s).
 //
-// "slsqp" (constraint_mode=exact). NLOPT_LD_SLSQP on the same exact problem: dense BFGS and dense
+// "slsqp" (constraint_mode=exact). NLOPT_LD_SLSQP on the same exact problem (sphere_tol 1e-5: NLopt
+//   keeps the best point feasible within the tolerances, and at 1e-8 SLSQP stalled at a start that
+//   it had left for a near-optimal, slightly off-sphere point): dense BFGS and dense
 //   least-squares subproblems, O(n^2) memory and O(n^3) time per iteration (n = 3|V|). Size limit:
-//   refused (status Failed) when |V| > slsqp_max_vertices (400 by default; measured: icosphere(2),
-//   162 vertices, 4 s; bunny-502 had not finished after 15 min), or above max_dense_mib.
+//   refused (status Failed) when |V| > slsqp_max_vertices (200 by default; measured on a loaded
+//   2-core machine: icosphere(2), 162 vertices, 6 iterations, 1-4 s; a 98-vertex bent tube, 225
+//   iterations, 43 s; bunny-502 had not finished after 15 min), or above max_dense_mib. Its line
+//   search can stall at a start and then report FTOL_REACHED: reported Failed ("stalled") when
+//   the objective did not decrease and the start is certainly not a KKT point.
 //
 // Counting. NLopt exposes no iteration count, only evaluations: SolverSummary::iterations is the
 // number of objective evaluations (L-BFGS takes about one per iteration), max_iterations bounds
@@ -143,9 +148,9 @@ struct Config {
   int lbfgs_memory = 10;
   // exact
   double local_ftol = 1e-8;
-  double sphere_tol = 1e-8;
+  double sphere_tol = 0;  // 0: 1e-8 for auglag-lbfgs, 1e-5 for slsqp
   double max_dense_mib = 256;
-  int slsqp_max_vertices = 400;
+  int slsqp_max_vertices = 200;
 };
 
 double parse_number(const std::string& key, const std::string& v, double lo, double hi) {
@@ -210,6 +215,9 @@ Config parse_config(const SphereProblem& p, const SolverOptions& o, double f0,
   }
   if (mu_final_auto) c.mu_final = o.tolerance * (1 + std::abs(f0)) / p.num_faces();
   if (!(c.gtol > 0)) c.gtol = o.tolerance;
+  // SLSQP keeps as its result the best point feasible within the tolerances; its iterates approach
+  // the sphere slowly, and at 1e-8 it stalled at the start (measured), so it gets a looser one.
+  if (!(c.sphere_tol > 0)) c.sphere_tol = c.algorithm == "slsqp" ? 1e-5 : 1e-8;
   if (c.mu_final > c.mu_init) c.mu_final = c.mu_init;
 
   const bool barrier = c.algorithm == "barrier-lbfgs";
@@ -655,6 +663,32 @@ void solve_exact(Run& run, const Config& c, std::vector<double>& x, bool start_v
   } else if (is_success(r)) {
     sum.status = feasible ? SolveStatus::Converged : SolveStatus::Failed;
     if (!feasible) msg << " above the tolerances: not converged";
+    // False convergence: SLSQP's line search can stall at the start, and its ftol test then fires
+    // with nothing done. Call it that when the start is not a KKT point for certain: no orientation
+    // row near its bound, and a tangential objective gradient that is not ~0.
+    const double f_end = p.objective(x.data());
+    if (sum.status == SolveStatus::Converged &&
+        f_end >= sum.initial_objective - 1e-12 * (1 + std::abs(sum.initial_objective))) {
+      std::vector<double> g(n), cons(p.num_constraints());
+      p.objective_gradient(x.data(), g.data());
+      p.constraints(x.data(), cons.data());
+      double gmax = 0, slack = std::numeric_limits<double>::infinity();
+      for (unsigned i = 0; i < nv; ++i) {
+        const double* v = &x[3 * i];
+        const double* gi = &g[3 * i];
+        const double vv = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+        const double dot = (gi[0] * v[0] + gi[1] * v[1] + gi[2] * v[2]) / vv;
+        for (int q = 0; q < 3; ++q) gmax = std::max(gmax, std::abs(gi[q] - dot * v[q]));
+      }
+      for (int k = static_cast<int>(nv); k < p.num_constraints(); ++k) slack = std::min(slack, cons[k] - p.eps_fraction());
+      if (gmax > std::sqrt(run.o.tolerance) && slack > 10 * otol) {
+        sum.status = SolveStatus::Failed;
+        msg << "; but the objective did not decrease from the start, which is not a KKT point (no orientation row "
+               "near its bound, tangential gradient " << fmt(gmax) << "): stalled";
+      } else {
+        msg << "; the objective did not decrease from the start";
+      }
+    }
   } else if (r == nlopt::ROUNDOFF_LIMITED) {
     sum.status = feasible ? SolveStatus::Acceptable : SolveStatus::Failed;
   } else {

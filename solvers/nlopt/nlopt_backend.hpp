@@ -5,7 +5,7 @@
 //    objective, orientation by a continued log barrier with a continuation on mu ("barrier").
 //  - "auglag-lbfgs": AUGLAG around LD_LBFGS on the exact constrained problem ("exact"; dense
 //    constraint gradients, refused above 256 MiB of them, about |V| > 2300).
-//  - "slsqp": LD_SLSQP on the exact constrained problem ("exact"; dense, refused above 400 vertices).
+//  - "slsqp": LD_SLSQP on the exact constrained problem ("exact"; dense, refused above 200 vertices).
 #include <memory>
 
 #include "solver.hpp"
