@@ -125,19 +125,12 @@ struct ParamArgs {
   double eps = kDefaultEpsFraction, time_limit = 0, tol = 1e-6;
   int max_iter = 3000;
   int laplace_max_iter = InitOptions{}.laplace_max_iterations;
-  std::vector<std::string> ipopt_options;
+  std::vector<std::string> ipopt_options, solver_options;
   bool quiet = false;
 };
 
-int cmd_param(const ParamArgs& a) {
-  const auto t0 = std::chrono::steady_clock::now();
-  if (!is_writable_mesh_extension(a.output)) {
-    std::cerr << "spheremorph: " << a.output << ": output extension must be .obj, .off or .ply\n";
-    return kUsage;
-  }
-  check_output_dir(a.output);
-  if (!a.stats.empty()) check_output_dir(a.stats);
-
+// The parameterization request of the options shared by `param` and `morph`.
+ParamRequest param_request(const ParamArgs& a) {
   ParamRequest req;
   req.init = parse_init_method(a.init);
   req.solver = a.solver;
@@ -155,6 +148,41 @@ int cmd_param(const ParamArgs& a) {
     if (a.solver != "ipopt") throw std::invalid_argument("--ipopt-option given but --solver is " + a.solver);
     req.solver_options.backend_options.push_back({kv.substr(0, eq), kv.substr(eq + 1)});
   }
+  for (const auto& kv : a.solver_options) {
+    auto eq = kv.find('=');
+    if (eq == std::string::npos || eq == 0) throw std::invalid_argument("--solver-option expects KEY=VALUE, got '" + kv + "'");
+    req.solver_options.backend_options.push_back({kv.substr(0, eq), kv.substr(eq + 1)});
+  }
+  return req;
+}
+
+// Registers the parameterization options on a subcommand (param, morph).
+void add_param_options(CLI::App* c, ParamArgs& pa) {
+  c->add_option("--init", pa.init, "initial map")->check(CLI::IsMember({"auto", "laplace", "barycentric", "tutte"}))->capture_default_str();
+  c->add_option("--solver", pa.solver, "optimization back-end (see `spheremorph solvers`)")->capture_default_str();
+  c->add_option("--constraints", pa.constraints, "per-face: one det >= eps per face; paper: three (the paper's |C|)")
+      ->check(CLI::IsMember({"per-face", "paper"}))->capture_default_str();
+  c->add_option("--eps", pa.eps, "orientation bound det >= eps as a fraction of the mean face's det 8*pi/|F|")
+      ->check(CLI::Range(0.0, 0.9))->capture_default_str();
+  c->add_option("--max-iter", pa.max_iter, "solver iteration limit")->check(CLI::PositiveNumber)->capture_default_str();
+  c->add_option("--tol", pa.tol, "solver convergence tolerance")->check(CLI::PositiveNumber)->capture_default_str();
+  c->add_option("--time-limit", pa.time_limit, "solver wall-clock limit in seconds (0: none)")->check(CLI::NonNegativeNumber)->capture_default_str();
+  c->add_option("--laplace-max-iter", pa.laplace_max_iter, "cap of the Laplacian smoothing init")->check(CLI::PositiveNumber)->capture_default_str();
+  c->add_option("--solver-option", pa.solver_options, "back-end option KEY=VALUE (repeatable; see `spheremorph solvers`)");
+  c->add_option("--ipopt-option", pa.ipopt_options, "Ipopt option KEY=VALUE (repeatable; --solver ipopt only)");
+  c->add_flag("-q,--quiet", pa.quiet, "no progress or summary on stderr");
+}
+
+int cmd_param(const ParamArgs& a) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!is_writable_mesh_extension(a.output)) {
+    std::cerr << "spheremorph: " << a.output << ": output extension must be .obj, .off or .ply\n";
+    return kUsage;
+  }
+  check_output_dir(a.output);
+  if (!a.stats.empty()) check_output_dir(a.stats);
+
+  ParamRequest req = param_request(a);
   Progress progress(!a.quiet && isatty(STDERR_FILENO));
   req.solver_options.progress = [&progress](const IterationRecord& r) { progress(r); };
 
@@ -203,19 +231,8 @@ int main(int argc, char** argv) {
   auto* param = app.add_subcommand("param", "map a mesh to the unit sphere (certified valid)");
   param->add_option("IN", pa.input, "input mesh (.obj .off .ply .stl)")->required();
   param->add_option("-o,--output", pa.output, "output sphere map (.obj .off .ply): IN's vertex order and faces")->required();
-  param->add_option("--init", pa.init, "initial map")->check(CLI::IsMember({"auto", "laplace", "barycentric", "tutte"}))->capture_default_str();
-  param->add_option("--solver", pa.solver, "optimization back-end (see `spheremorph solvers`)")->capture_default_str();
-  param->add_option("--constraints", pa.constraints, "per-face: one det >= eps per face; paper: three (the paper's |C|)")
-      ->check(CLI::IsMember({"per-face", "paper"}))->capture_default_str();
-  param->add_option("--eps", pa.eps, "orientation bound det >= eps as a fraction of the mean face's det 8*pi/|F|")
-      ->check(CLI::Range(0.0, 0.9))->capture_default_str();
-  param->add_option("--max-iter", pa.max_iter, "solver iteration limit")->check(CLI::PositiveNumber)->capture_default_str();
-  param->add_option("--tol", pa.tol, "solver convergence tolerance")->check(CLI::PositiveNumber)->capture_default_str();
-  param->add_option("--time-limit", pa.time_limit, "solver wall-clock limit in seconds (0: none)")->check(CLI::NonNegativeNumber)->capture_default_str();
-  param->add_option("--laplace-max-iter", pa.laplace_max_iter, "cap of the Laplacian smoothing init")->check(CLI::PositiveNumber)->capture_default_str();
+  add_param_options(param, pa);
   param->add_option("--stats", pa.stats, "write the run record (JSON)");
-  param->add_option("--ipopt-option", pa.ipopt_options, "Ipopt option KEY=VALUE (repeatable)");
-  param->add_flag("-q,--quiet", pa.quiet, "no progress or summary on stderr");
   param->footer(kExitCodes);
 
   std::string check_in, check_sphere;
@@ -254,6 +271,9 @@ int main(int argc, char** argv) {
   } catch (const InputError& e) {
     std::cerr << "spheremorph: " << e.what() << "\n";
     return kBadInput;
+  } catch (const SolveError& e) {
+    std::cerr << "spheremorph: " << e.what() << "\n";
+    return kSolveFailed;
   } catch (const IOError& e) {
     std::cerr << "spheremorph: " << e.what() << "\n";
     return kOutputError;

@@ -34,18 +34,18 @@ std::string cpu_model() {
   return "unknown";
 }
 
+nlohmann::json init_json(const InitResult& r) {
+  return {{"method", to_string(r.method)}, {"success", r.success},   {"iterations", r.iterations},
+          {"time_s", r.time_s},            {"message", r.message},   {"certificate", certificate_json(r.certificate)}};
+}
+}  // namespace
+
 nlohmann::json certificate_json(const Certificate& c) {
   return {{"valid", c.valid},          {"orientation_ok", c.orientation_ok}, {"cover_ok", c.cover_ok},
           {"unit_ok", c.unit_ok},      {"flipped_faces", c.flipped_faces},   {"degenerate_faces", c.degenerate_faces},
           {"min_det", c.min_det},      {"min_det_face", c.min_det_face},     {"area_sum", c.area_sum},
           {"cover", c.cover},          {"max_unit_deviation", c.max_unit_deviation}};
 }
-
-nlohmann::json init_json(const InitResult& r) {
-  return {{"method", to_string(r.method)}, {"success", r.success},   {"iterations", r.iterations},
-          {"time_s", r.time_s},            {"message", r.message},   {"certificate", certificate_json(r.certificate)}};
-}
-}  // namespace
 
 bool ParamRun::succeeded() const {
   const SolveStatus s = solve.status;

@@ -40,6 +40,9 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& request);
 nlohmann::json param_stats(const LoadedMesh& input, const std::string& input_path, const ParamRequest& request,
                            const ParamRun& run, double time_load_s);
 
+/// A certificate as JSON (the `certificate` object of the stats records).
+nlohmann::json certificate_json(const Certificate& c);
+
 /// Machine and revision identity recorded with every result.
 nlohmann::json run_identity();
 

@@ -13,6 +13,13 @@ class InputError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// A computation that was asked for could not deliver a certified result (e.g. no valid spherical
+/// map was found for a mesh). The message names the mesh and what failed.
+class SolveError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 /// Writing an output file failed.
 class IOError : public std::runtime_error {
  public:

@@ -129,4 +129,17 @@ TEST_F(Cli, CheckRejectsAFoldedMap) {
   EXPECT_NE(out_.find("NOT VALID"), std::string::npos) << out_;
 }
 
+TEST_F(Cli, SolverOptionReachesTheBackEnd) {
+  // A known option is used and recorded; an unknown one is a usage error with no output.
+  ASSERT_EQ(run("param " + p("bumpy.off") + " -o " + p("s.obj") + " --solver-option max_cpu_time=1000 --stats " +
+                p("s.json")), 0) << out_;
+  std::ifstream in(p("s.json"));
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["solver_options"]["max_cpu_time"], "1000") << j["solver_options"].dump();
+  EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("t.obj") + " --solver newton --solver-option frobnicate=1"), 1) << out_;
+  EXPECT_NE(out_.find("frobnicate"), std::string::npos) << out_;
+  EXPECT_FALSE(fs::exists(p("t.obj")));
+  EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("t.obj") + " --solver-option novalue"), 1) << out_;
+}
+
 }  // namespace
