@@ -1,5 +1,5 @@
 # Back-end interface, one target per back-end, and the registry that links what was compiled in.
-add_library(sm_solver_api api/solver.cpp)
+add_library(sm_solver_api api/solver.cpp api/backend_options.cpp)
 target_include_directories(sm_solver_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/api)
 target_link_libraries(sm_solver_api PUBLIC sm_param)
 

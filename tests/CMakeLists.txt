@@ -20,6 +20,7 @@ sm_unit_test(test_ipopt SOURCES test_ipopt.cpp LIBS sm_solvers)
 sm_unit_test(test_init_maps_shared SOURCES test_init_maps_shared.cpp LIBS sm_param)
 sm_unit_test(test_newton SOURCES test_newton.cpp LIBS sm_solvers)
 sm_unit_test(test_conformance SOURCES test_conformance.cpp LIBS sm_solvers)
+sm_unit_test(test_backend_options SOURCES test_backend_options.cpp LIBS sm_solver_api)
 
 # Regression over ../shared/data/meshes (label "regression"; skipped with a message when absent).
 add_executable(test_regression test_regression.cpp)

@@ -55,17 +55,14 @@
 #include <stdexcept>
 #include <thread>
 
+#include "backend_options.hpp"
+
 namespace sm {
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
-std::string fmt(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
+std::string fmt(double v) { return BackendOptionReader::format(v); }
 
 struct Config {
   double mu_init = 1e-2;
@@ -82,19 +79,6 @@ struct Config {
   std::string strategy = "dogleg";
 };
 
-double parse_number(const std::string& key, const std::string& v, double lo, double hi) {
-  size_t pos = 0;
-  double d = 0;
-  try {
-    d = std::stod(v, &pos);
-  } catch (const std::exception&) {
-    pos = 0;
-  }
-  if (pos != v.size() || !std::isfinite(d) || d < lo || d > hi)
-    throw std::invalid_argument("ceres: option " + key + "=" + v + " is not a number in [" + fmt(lo) + ", " + fmt(hi) +
-                                "]");
-  return d;
-}
 
 // The shared barrier state every face residual reads (Ceres may evaluate in several threads;
 // only the solve loop writes, between rounds).
@@ -428,56 +412,24 @@ class CeresBackend : public Backend {
   static Config parse_config(const SphereProblem& p, const SolverOptions& o, double f0,
                              std::vector<std::pair<std::string, std::string>>& used) {
     Config c;
-    std::map<std::string, std::string> kv;
-    for (const auto& [k, v] : o.backend_options) kv[k] = v;
-    bool mu_final_auto = true;
-    for (const auto& [k, v] : kv) {
-      if (k == "mu_init") {
-        c.mu_init = parse_number(k, v, 1e-300, 1e10);
-      } else if (k == "mu_final") {
-        if (v != "auto") c.mu_final = parse_number(k, v, 1e-300, 1e10), mu_final_auto = false;
-      } else if (k == "mu_factor") {
-        c.mu_factor = parse_number(k, v, 1e-6, 0.99);
-      } else if (k == "threshold") {
-        c.threshold = parse_number(k, v, 1e-12, 1e6);
-      } else if (k == "max_restoration_rounds") {
-        c.max_restoration_rounds = static_cast<int>(parse_number(k, v, 0, 1000));
-      } else if (k == "round_function_tolerance") {
-        c.round_function_tolerance = parse_number(k, v, 0, 1);
-      } else if (k == "function_tolerance") {
-        c.function_tolerance = parse_number(k, v, 0, 1);
-      } else if (k == "gradient_tolerance") {
-        c.gradient_tolerance = parse_number(k, v, 0, 1);
-      } else if (k == "parameter_tolerance") {
-        c.parameter_tolerance = parse_number(k, v, 0, 1);
-      } else if (k == "num_threads") {
-        c.num_threads = static_cast<int>(parse_number(k, v, 0, 1024));
-      } else if (k == "trust_region_strategy") {
-        if (v != "dogleg" && v != "levenberg_marquardt")
-          throw std::invalid_argument("ceres: trust_region_strategy must be dogleg or levenberg_marquardt");
-        c.strategy = v;
-      } else if (k == "linear_solver") {
-        if (v != "sparse_normal_cholesky" && v != "cgnr")
-          throw std::invalid_argument("ceres: linear_solver must be sparse_normal_cholesky or cgnr");
-        c.linear_solver = v;
-      } else {
-        throw std::invalid_argument("ceres: unknown option " + k);
-      }
-    }
-    if (mu_final_auto) c.mu_final = o.tolerance * (1 + std::abs(f0)) / p.num_faces();
-    if (c.mu_final > c.mu_init) c.mu_final = c.mu_init;
-    used.emplace_back("constraint_mode", "barrier");
-    used.emplace_back("mu_init", fmt(c.mu_init));
-    used.emplace_back("mu_final", mu_final_auto ? "auto=" + fmt(c.mu_final) : fmt(c.mu_final));
-    used.emplace_back("mu_factor", fmt(c.mu_factor));
-    used.emplace_back("threshold", fmt(c.threshold));
-    used.emplace_back("max_restoration_rounds", std::to_string(c.max_restoration_rounds));
-    used.emplace_back("function_tolerance", fmt(c.function_tolerance));
-    used.emplace_back("round_function_tolerance", fmt(c.round_function_tolerance));
-    used.emplace_back("gradient_tolerance", fmt(c.gradient_tolerance));
-    used.emplace_back("parameter_tolerance", fmt(c.parameter_tolerance));
-    used.emplace_back("linear_solver", c.linear_solver);
-    used.emplace_back("trust_region_strategy", c.strategy);
+    BackendOptionReader r("ceres", o.backend_options);
+    r.record("constraint_mode", "barrier");
+    c.mu_init = r.number("mu_init", c.mu_init, 1e-300, 1e10);
+    const std::optional<double> mu_final = r.number_or_auto("mu_final", 1e-300, 1e10);
+    c.mu_final = std::min(c.mu_init, mu_final.value_or(o.tolerance * (1 + std::abs(f0)) / p.num_faces()));
+    r.record("mu_final", (mu_final ? "" : "auto=") + BackendOptionReader::format(c.mu_final));
+    c.mu_factor = r.number("mu_factor", c.mu_factor, 1e-6, 0.99);
+    c.threshold = r.number("threshold", c.threshold, 1e-12, 1e6);
+    c.max_restoration_rounds = static_cast<int>(r.integer("max_restoration_rounds", c.max_restoration_rounds, 0, 1000));
+    c.function_tolerance = r.number("function_tolerance", c.function_tolerance, 0, 1);
+    c.round_function_tolerance = r.number("round_function_tolerance", c.round_function_tolerance, 0, 1);
+    c.gradient_tolerance = r.number("gradient_tolerance", c.gradient_tolerance, 0, 1);
+    c.parameter_tolerance = r.number("parameter_tolerance", c.parameter_tolerance, 0, 1);
+    c.num_threads = static_cast<int>(r.integer("num_threads", c.num_threads, 0, 1024));
+    c.linear_solver = r.choice("linear_solver", c.linear_solver, {"sparse_normal_cholesky", "cgnr"});
+    c.strategy = r.choice("trust_region_strategy", c.strategy, {"dogleg", "levenberg_marquardt"});
+    r.finish();
+    used.insert(used.end(), r.used().begin(), r.used().end());
     return c;
   }
 };

@@ -77,17 +77,14 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "backend_options.hpp"
+
 namespace sm {
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
-std::string fmt(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
+std::string fmt(double v) { return BackendOptionReader::format(v); }
 
 const char* result_name(nlopt::result r) {
   switch (r) {
@@ -143,106 +140,50 @@ struct Config {
   double lo_fraction = 0.1;
   double round_ftol = 1e-8;   // intermediate rounds
   double final_ftol = 1e-10;  // the round at mu_final
-  double gtol = 0;      // final-round gradient tolerance; 0: SolverOptions::tolerance
+  double gtol = 0;      // final-round gradient tolerance (default SolverOptions::tolerance)
   double centring = 1;  // intermediate rounds: gradient tolerance centring * mu
   int lbfgs_memory = 10;
   // exact
   double local_ftol = 1e-8;
-  double sphere_tol = 0;  // 0: 1e-8 for auglag-lbfgs, 1e-5 for slsqp
+  double sphere_tol = 1e-8;  // default 1e-8 for auglag-lbfgs, 1e-5 for slsqp
   double max_dense_mib = 256;
   int slsqp_max_vertices = 200;
 };
 
-double parse_number(const std::string& key, const std::string& v, double lo, double hi) {
-  size_t pos = 0;
-  double d = 0;
-  try {
-    d = std::stod(v, &pos);
-  } catch (const std::exception&) {
-    pos = 0;
-  }
-  if (pos != v.size() || !std::isfinite(d) || d < lo || d > hi)
-    throw std::invalid_argument("nlopt: option " + key + "=" + v + " is not a number in [" + fmt(lo) + ", " +
-                                fmt(hi) + "]");
-  return d;
-}
-
 Config parse_config(const SphereProblem& p, const SolverOptions& o, double f0,
                     std::vector<std::pair<std::string, std::string>>& used) {
   Config c;
-  c.max_evaluations = std::max(1, o.max_iterations);
-  std::map<std::string, std::string> kv;
-  for (const auto& [k, v] : o.backend_options) kv[k] = v;
-  bool mu_final_auto = true;
-  for (const auto& [k, v] : kv) {
-    if (k == "algorithm") {
-      if (v != "barrier-lbfgs" && v != "auglag-lbfgs" && v != "slsqp")
-        throw std::invalid_argument("nlopt: algorithm must be barrier-lbfgs, auglag-lbfgs or slsqp, not " + v);
-      c.algorithm = v;
-    } else if (k == "max_evaluations") {
-      c.max_evaluations = static_cast<long>(parse_number(k, v, 1, 1e12));
-    } else if (k == "mu_init") {
-      c.mu_init = parse_number(k, v, 1e-300, 1e10);
-    } else if (k == "mu_final") {
-      if (v != "auto") c.mu_final = parse_number(k, v, 1e-300, 1e10), mu_final_auto = false;
-    } else if (k == "mu_factor") {
-      c.mu_factor = parse_number(k, v, 1e-6, 0.99);
-    } else if (k == "threshold") {
-      c.threshold = parse_number(k, v, 1e-12, 1e6);
-    } else if (k == "lo_fraction") {
-      c.lo_fraction = parse_number(k, v, 1e-12, 0.5);
-    } else if (k == "gradient_tolerance") {
-      c.gtol = parse_number(k, v, 0, 1e6);
-    } else if (k == "centring") {
-      c.centring = parse_number(k, v, 0, 1e12);
-    } else if (k == "round_ftol") {
-      c.round_ftol = parse_number(k, v, 0, 1);
-    } else if (k == "final_ftol") {
-      c.final_ftol = parse_number(k, v, 0, 1);
-    } else if (k == "lbfgs_memory") {
-      c.lbfgs_memory = static_cast<int>(parse_number(k, v, 1, 1000));
-    } else if (k == "local_ftol") {
-      c.local_ftol = parse_number(k, v, 0, 1);
-    } else if (k == "sphere_tol") {
-      c.sphere_tol = parse_number(k, v, 0, 1);
-    } else if (k == "max_dense_mib") {
-      c.max_dense_mib = parse_number(k, v, 0, 1e9);
-    } else if (k == "slsqp_max_vertices") {
-      c.slsqp_max_vertices = static_cast<int>(parse_number(k, v, 0, 1e9));
-    } else {
-      throw std::invalid_argument("nlopt: unknown option " + k);
-    }
-  }
-  if (mu_final_auto) c.mu_final = o.tolerance * (1 + std::abs(f0)) / p.num_faces();
-  if (!(c.gtol > 0)) c.gtol = o.tolerance;
-  // SLSQP keeps as its result the best point feasible within the tolerances; its iterates approach
-  // the sphere slowly, and at 1e-8 it stalled at the start (measured), so it gets a looser one.
-  if (!(c.sphere_tol > 0)) c.sphere_tol = c.algorithm == "slsqp" ? 1e-5 : 1e-8;
-  if (c.mu_final > c.mu_init) c.mu_final = c.mu_init;
-
+  BackendOptionReader r("nlopt", o.backend_options);
+  c.algorithm = r.choice("algorithm", c.algorithm, {"barrier-lbfgs", "auglag-lbfgs", "slsqp"});
   const bool barrier = c.algorithm == "barrier-lbfgs";
-  used.emplace_back("algorithm", c.algorithm);
-  used.emplace_back("constraint_mode", barrier ? "barrier" : "exact");
-  used.emplace_back("max_evaluations", std::to_string(c.max_evaluations));
+  r.record("constraint_mode", barrier ? "barrier" : "exact");
+  c.max_evaluations = r.integer("max_evaluations", std::max(1, o.max_iterations), 1, 1000000000000L);
   if (barrier) {
-    used.emplace_back("mu_init", fmt(c.mu_init));
-    used.emplace_back("mu_final", mu_final_auto ? "auto=" + fmt(c.mu_final) : fmt(c.mu_final));
-    used.emplace_back("mu_factor", fmt(c.mu_factor));
-    used.emplace_back("threshold", fmt(c.threshold));
-    used.emplace_back("lo_fraction", fmt(c.lo_fraction));
-    used.emplace_back("round_ftol", fmt(c.round_ftol));
-    used.emplace_back("final_ftol", fmt(c.final_ftol));
-    used.emplace_back("gradient_tolerance", fmt(c.gtol));
-    used.emplace_back("centring", fmt(c.centring));
-    used.emplace_back("lbfgs_memory", std::to_string(c.lbfgs_memory));
+    c.mu_init = r.number("mu_init", c.mu_init, 1e-300, 1e10);
+    const std::optional<double> mu_final = r.number_or_auto("mu_final", 1e-300, 1e10);
+    c.mu_final = std::min(c.mu_init, mu_final.value_or(o.tolerance * (1 + std::abs(f0)) / p.num_faces()));
+    r.record("mu_final", (mu_final ? "" : "auto=") + fmt(c.mu_final));
+    c.mu_factor = r.number("mu_factor", c.mu_factor, 1e-6, 0.99);
+    c.threshold = r.number("threshold", c.threshold, 1e-12, 1e6);
+    c.lo_fraction = r.number("lo_fraction", c.lo_fraction, 1e-12, 0.5);
+    c.round_ftol = r.number("round_ftol", c.round_ftol, 0, 1);
+    c.final_ftol = r.number("final_ftol", c.final_ftol, 0, 1);
+    c.gtol = r.number("gradient_tolerance", o.tolerance, 0, 1e6);
+    c.centring = r.number("centring", c.centring, 0, 1e12);
+    c.lbfgs_memory = static_cast<int>(r.integer("lbfgs_memory", c.lbfgs_memory, 1, 1000));
   } else {
-    if (c.algorithm == "auglag-lbfgs") used.emplace_back("local_ftol", fmt(c.local_ftol));
-    used.emplace_back("ftol_rel", fmt(o.tolerance));
-    used.emplace_back("sphere_tol", fmt(c.sphere_tol));
-    used.emplace_back("orientation_tol", fmt(1e-2 * p.eps_fraction()));
-    used.emplace_back("max_dense_mib", fmt(c.max_dense_mib));
-    if (c.algorithm == "slsqp") used.emplace_back("slsqp_max_vertices", std::to_string(c.slsqp_max_vertices));
+    if (c.algorithm == "auglag-lbfgs") c.local_ftol = r.number("local_ftol", c.local_ftol, 0, 1);
+    r.record("ftol_rel", o.tolerance);
+    // SLSQP keeps as its result the best point feasible within the tolerances; its iterates approach
+    // the sphere slowly, and at 1e-8 it stalled at the start (measured), so it gets a looser one.
+    c.sphere_tol = r.number("sphere_tol", c.algorithm == "slsqp" ? 1e-5 : 1e-8, 0, 1);
+    r.record("orientation_tol", 1e-2 * p.eps_fraction());
+    c.max_dense_mib = r.number("max_dense_mib", c.max_dense_mib, 0, 1e9);
+    if (c.algorithm == "slsqp")
+      c.slsqp_max_vertices = static_cast<int>(r.integer("slsqp_max_vertices", c.slsqp_max_vertices, 0, 1000000000));
   }
+  r.finish("algorithm " + c.algorithm);
+  used.insert(used.end(), r.used().begin(), r.used().end());
   return c;
 }
 
