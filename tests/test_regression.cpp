@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
+#include <ostream>
 
 #include "pipeline.hpp"
 
@@ -40,6 +41,8 @@ struct Case {
   std::string mesh;
   InitMethod init;
 };
+// Names the case in CTest's listing (instead of gtest's dump of the struct's bytes).
+void PrintTo(const Case& c, std::ostream* os) { *os << fs::path(c.mesh).filename().string() << " init " << to_string(c.init); }
 
 std::vector<Case> cases() {
   std::vector<Case> c;
