@@ -7,3 +7,7 @@ target_link_libraries(bench_kernels PRIVATE sm_param benchmark::benchmark_main)
 
 add_executable(sm_time_param time_param.cpp)
 target_link_libraries(sm_time_param PRIVATE sm_pipeline)
+
+# Native barrier-Newton back-end against Ipopt from the same start (results/newton/).
+add_executable(bench_newton bench_newton.cpp)
+target_link_libraries(bench_newton PRIVATE sm_pipeline)

@@ -291,6 +291,34 @@ TEST(Newton, PaperModeAndLinearFormGiveTheSameOptimum) {
   EXPECT_TRUE(sl.certificate.valid);
 }
 
+// Number after "key " in the back-end's message (-1 when absent).
+int message_count(const std::string& msg, const std::string& key) {
+  const auto at = msg.find(key + " ");
+  return at == std::string::npos ? -1 : std::atoi(msg.c_str() + at + key.size() + 1);
+}
+
+// The reduced solve (Cholesky of the strongly coupled vertices only, conjugate gradients on the
+// full matrix) computes the same Newton steps as the full factorization: the same iterates up to
+// the CG tolerance, so the same iterations and the same optimum.
+TEST(Newton, ReducedSolveGivesTheSameIteratesAsTheFullFactorization) {
+  const ActiveCase c = active_case();
+  SphereProblem p(c.mesh.F, c.target, 0.75);
+  auto b = create_backend("newton");
+  SolverOptions on, off;
+  off.backend_options = {{"reduced_tol", "0"}};
+  const SolverSummary sr = b->solve(p, c.start, on);
+  const SolverSummary sf = b->solve(p, c.start, off);
+  ASSERT_EQ(sr.status, SolveStatus::Converged) << sr.message;
+  ASSERT_EQ(sf.status, SolveStatus::Converged) << sf.message;
+  EXPECT_GT(message_count(sr.message, "reduced solves"), 0) << sr.message;
+  EXPECT_EQ(message_count(sf.message, "reduced solves"), 0) << sf.message;
+  EXPECT_TRUE(sr.certificate.valid);
+  EXPECT_NEAR(sr.final_objective, sf.final_objective, 1e-8 * std::abs(sf.final_objective));
+  EXPECT_NEAR(sr.iterations, sf.iterations, 2);
+  ASSERT_EQ(sr.X.rows(), sf.X.rows());
+  EXPECT_LT((sr.X - sf.X).cwiseAbs().maxCoeff(), 1e-5);
+}
+
 TEST(Newton, IterationLimitIsReportedAndMapStaysValid) {
   const TriMesh m = shapes::bumpy_sphere(2, 0.3, 7u);
   const Points target = central_projection(m, surface_centroid(m));

@@ -32,6 +32,19 @@
 //  - Linear algebra: the 2|V| x 2|V| matrix (lower triangle, fixed pattern, symbolic analysis
 //    once) by Eigen's SimplicialLDLT (below 20000 vertices) or CHOLMOD (METIS ordering,
 //    supernodal when it pays), with one step of iterative refinement.
+//  - Reduced solve (exact-Hessian steps; reduced_tol > 0). Profiling showed the sparse
+//    factorization at > 90% of the time (frog-9555: ~75 ms per factorization, 216 of them). Once
+//    mu has dropped, a face far from its bound couples its vertices weakly: its block entries
+//    mu / c^2 G G^T + mu / c K are far below the objective's curvature sigma ~ 1; only the faces
+//    near their bounds (about 10% of the faces at the end) couple strongly. Strong vertices S: those
+//    of faces with a coupling entry > reduced_tol * sigma, and those with hf <= 0. Preconditioner
+//    M = [H_SS 0; 0 blockdiag(H_ii)] (same inertia correction delta as the full matrix; the
+//    Cholesky factor is of H_SS only, analysed afresh each step since S changes); conjugate
+//    gradients on the full shifted H to a relative residual pcg_tol. Since the dropped couplings
+//    are O(reduced_tol) relative to the diagonal, CG needs ~5-15 iterations (sparse products) and
+//    the step is the Newton step to pcg_tol: the iterates are those of the full factorization.
+//    Falls back to the full factorization when |S| > reduced_max_fraction |V| (at the first mu
+//    levels), on a non-positive curvature d^T H d in CG, or when CG does not converge.
 //  - Line search that never leaves the feasible set: along v_i + t p_i (straight tangent steps)
 //    det of a face is a cubic in t; t_max = min over faces of its first root of s det(t) = eps_w
 //    (normalisation divides det by >= 1, so t_max bounds the feasible step from above and keeps
@@ -150,6 +163,8 @@ struct Options {
   double mu_init = 0, mu_init_factor = 1, mu_factor = 0.1, mu_power = 1, centering_tol = 0.1;
   double regularization = 1e-10, armijo = 1e-4, backtrack = 0.5, boundary_fraction = 0.9;
   double eps_start_fraction = 0.5;
+  double reduced_tol = 1, reduced_max_fraction = 0.7, pcg_tol = 1e-10;
+  int pcg_max_iter = 100;
   int max_backtracks = 60, threads = 0, projected_levels = 1, predictor_steps = 1, eps_mu_boosts = 6;
 };
 
@@ -186,7 +201,8 @@ Options parse_options(const SolverOptions& so, std::vector<std::pair<std::string
       {"mu_factor", "0.1"},         {"mu_power", "1"},            {"centering_tol", "0.1"},
       {"armijo", "0.0001"},         {"backtrack", "0.5"},         {"max_backtracks", "60"},
       {"boundary_fraction", "0.9"}, {"eps_start_fraction", "0.5"}, {"eps_mu_boosts", "6"},
-      {"threads", "0"},
+      {"threads", "0"},             {"reduced_tol", "1"},         {"reduced_max_fraction", "0.7"},
+      {"pcg_tol", "1e-10"},         {"pcg_max_iter", "100"},
   };
   for (const auto& [k, v] : so.backend_options) {
     if (!kv.count(k)) throw std::invalid_argument("newton: unknown option '" + k + "'");
@@ -232,6 +248,10 @@ Options parse_options(const SolverOptions& so, std::vector<std::pair<std::string
   o.projected_levels = static_cast<int>(parse_double("projected_levels", kv["projected_levels"], 0, 1000, false));
   o.predictor_steps = static_cast<int>(parse_double("predictor_steps", kv["predictor_steps"], 0, 1000, false));
   o.eps_mu_boosts = static_cast<int>(parse_double("eps_mu_boosts", kv["eps_mu_boosts"], 0, 100, false));
+  o.reduced_tol = parse_double("reduced_tol", kv["reduced_tol"], 0, 1e30, false);
+  o.reduced_max_fraction = parse_double("reduced_max_fraction", kv["reduced_max_fraction"], 0, 1, false);
+  o.pcg_tol = parse_double("pcg_tol", kv["pcg_tol"], 0, 1, true);
+  o.pcg_max_iter = static_cast<int>(parse_double("pcg_max_iter", kv["pcg_max_iter"], 1, 100000, false));
   for (const auto& [k, v] : kv) used.emplace_back(k, v);
   return o;
 }
@@ -421,6 +441,166 @@ class NewtonBackend : public Backend {
       return used;
     };
 
+    // Reduced solve (exact Hessian only). Once mu is small most faces couple their vertices only
+    // weakly (block entries mu / c_f^2 G G^T + mu / c_f K far below the objective's curvature
+    // sigma), and only the faces near their bounds couple strongly. The preconditioner keeps the
+    // matrix on the strongly coupled vertices S (the vertices of faces whose coupling exceeds
+    // reduced_tol * sigma, and those with hf <= 0) and only the 2x2 diagonal blocks elsewhere:
+    // M = [H_SS 0; 0 blockdiag(H_ii)], with the same inertia correction delta as the full matrix.
+    // Conjugate gradients on the full (shifted) H with M: the dropped couplings are small
+    // relative to the diagonal, so few iterations reach pcg_tol; the Cholesky factor is only of
+    // H_SS (fill and flops of |S|, not |V|). Any sign of trouble (|S| > reduced_max_fraction |V|,
+    // a non-positive curvature d^T H d, no convergence) falls back to the full factorization.
+    std::unique_ptr<LinearSolver> ls_red;
+    std::vector<double> coupling(m);
+    std::vector<int> sidx(n), hs_map;
+    std::vector<std::array<double, 3>> winv(n);  // inverse 2x2 blocks of the weak vertices (a, b, c)
+    SpMat Hs;
+    int reduced_steps = 0, reduced_fallbacks = 0, pcg_iterations = 0;
+    long long reduced_vertices = 0;
+    auto reduced_step = [&](const std::vector<double>& hfv, double& delta_last, Eigen::VectorXd& gvec,
+                            double& lam2_out) -> bool {
+      const auto tf = Clock::now();
+      auto done = [&](bool r) {
+        t_fact += std::chrono::duration<double>(Clock::now() - tf).count();
+        if (!r) ++reduced_fallbacks;
+        return r;
+      };
+      double sigma = 0;
+      for (int i = 0; i < n; ++i) sigma += std::abs(hfv[i]);
+      sigma = std::max(sigma / n, 1e-8);
+      model.face_coupling(coupling.data());
+      std::fill(sidx.begin(), sidx.end(), 0);
+      for (int i = 0; i < n; ++i)
+        if (hfv[i] <= 0) sidx[i] = 1;
+      const Faces& F = problem.faces();
+      const double thr = opt.reduced_tol * sigma;
+      for (int k = 0; k < m; ++k)
+        if (coupling[k] > thr) sidx[F(k, 0)] = sidx[F(k, 1)] = sidx[F(k, 2)] = 1;
+      int ns = 0;
+      for (int i = 0; i < n; ++i) sidx[i] = sidx[i] ? ns++ : -1;
+      if (debug_) std::fprintf(stderr, "reduced: %d strong vertices\n", ns);
+      if (ns > opt.reduced_max_fraction * n) return done(false);
+      // H_SS pattern: every stored entry of H between two strong vertices; hs_map[k] = position in H.
+      const int* outer = H.outerIndexPtr();
+      const int* inner = H.innerIndexPtr();
+      std::vector<Eigen::Triplet<double>> trip;
+      for (int j = 0; j < 2 * n; ++j) {
+        const int sj = sidx[j / 2];
+        if (sj < 0) continue;
+        for (int q = outer[j]; q < outer[j + 1]; ++q) {
+          const int si = sidx[inner[q] / 2];
+          if (si >= 0) trip.emplace_back(2 * si + inner[q] % 2, 2 * sj + j % 2, static_cast<double>(q));
+        }
+      }
+      Hs.resize(2 * ns, 2 * ns);
+      Hs.setFromTriplets(trip.begin(), trip.end());
+      Hs.makeCompressed();
+      hs_map.resize(Hs.nonZeros());
+      for (Eigen::Index k = 0; k < Hs.nonZeros(); ++k) hs_map[k] = static_cast<int>(Hs.valuePtr()[k]);
+      if (ns > 0) {
+        if (!ls_red) ls_red = std::make_unique<LdltSolver>();
+        ls_red->analyze(Hs);
+      }
+      // Matrix values (as factor(): hb + hf on the diagonal + delta sigma I), delta loop.
+      double* hv = H.valuePtr();
+      std::copy(hb.begin(), hb.end(), hv);
+      for (int i = 0; i < n; ++i) {
+        const auto& dp = model.diagonal_positions(i);
+        hv[dp[0]] += hfv[i], hv[dp[2]] += hfv[i];
+      }
+      const double delta_min = opt.regularization;
+      double delta = delta_last > 0 ? std::max(delta_min, delta_last / opt.correction_decay) : delta_min;
+      double delta_in = 0, used = -1;
+      for (;;) {
+        for (int i = 0; i < n; ++i) {
+          const auto& dp = model.diagonal_positions(i);
+          hv[dp[0]] += (delta - delta_in) * sigma, hv[dp[2]] += (delta - delta_in) * sigma;
+        }
+        delta_in = delta;
+        bool pd = true;
+        for (int i = 0; i < n && pd; ++i) {
+          if (sidx[i] >= 0) continue;
+          const auto& dp = model.diagonal_positions(i);
+          const double a = hv[dp[0]], b = hv[dp[1]], c2 = hv[dp[2]], det = a * c2 - b * b;
+          if (!(a > 0 && det > 0)) pd = false;
+          winv[i] = {c2 / det, -b / det, a / det};
+        }
+        if (pd && ns > 0) {
+          double* sv = Hs.valuePtr();
+          for (size_t k = 0; k < hs_map.size(); ++k) sv[k] = hv[hs_map[k]];
+          ++factorizations;
+          pd = ls_red->factorize(Hs);
+        }
+        if (pd) {
+          used = delta;
+          break;
+        }
+        if (delta >= opt.max_correction) break;
+        ++refactor;
+        delta = delta <= delta_min ? std::max(1e-4, 100 * delta) : 8 * delta;
+        delta = std::min(delta, opt.max_correction);
+      }
+      if (used < 0) return done(false);
+      // Preconditioned conjugate gradients on H p = -g.
+      Eigen::VectorXd rs(2 * ns), zs(2 * ns);
+      auto apply_minv = [&](const Eigen::VectorXd& rv, Eigen::VectorXd& z) {
+        for (int i = 0; i < n; ++i) {
+          const int si = sidx[i];
+          if (si >= 0) {
+            rs[2 * si] = rv[2 * i], rs[2 * si + 1] = rv[2 * i + 1];
+          } else {
+            const auto& w = winv[i];
+            z[2 * i] = w[0] * rv[2 * i] + w[1] * rv[2 * i + 1];
+            z[2 * i + 1] = w[1] * rv[2 * i] + w[2] * rv[2 * i + 1];
+          }
+        }
+        if (ns > 0) {
+          ls_red->solve(rs, zs);
+          for (int i = 0; i < n; ++i)
+            if (sidx[i] >= 0) z[2 * i] = zs[2 * sidx[i]], z[2 * i + 1] = zs[2 * sidx[i] + 1];
+        }
+      };
+      const auto Hsym = H.selfadjointView<Eigen::Lower>();
+      Eigen::VectorXd b = -gvec, xk = Eigen::VectorXd::Zero(2 * n), rk = b, zk(2 * n), dk, qk(2 * n);
+      apply_minv(rk, zk);
+      dk = zk;
+      double rz = rk.dot(zk);
+      const double bn = b.norm();
+      bool conv = bn == 0;
+      for (int it = 0; it < opt.pcg_max_iter && !conv; ++it) {
+        qk.noalias() = Hsym * dk;
+        const double dq = dk.dot(qk);
+        ++pcg_iterations;
+        if (!(dq > 0)) {
+          if (debug_) std::fprintf(stderr, "reduced: negative curvature at CG iteration %d\n", it);
+          return done(false);
+        }
+        const double alpha = rz / dq;
+        xk += alpha * dk;
+        rk -= alpha * qk;
+        if (rk.norm() <= opt.pcg_tol * bn) {
+          conv = true;
+          break;
+        }
+        apply_minv(rk, zk);
+        const double rz2 = rk.dot(zk);
+        dk = zk + (rz2 / rz) * dk;
+        rz = rz2;
+      }
+      if (!conv) {
+        if (debug_) std::fprintf(stderr, "reduced: CG did not converge, residual %.3e\n", rk.norm() / bn);
+        return done(false);
+      }
+      p = xk;
+      lam2_out = -gvec.dot(p);
+      if (!(std::isfinite(lam2_out) && (lam2_out > 0 || gvec.squaredNorm() == 0))) return done(false);
+      delta_last = used > delta_min ? used : 0;
+      max_delta = std::max(max_delta, used);
+      reduced_vertices += ns;
+      return done(true);
+    };
+
     for (;;) {
       if (sum.iterations >= options.max_iterations) {
         native = "newton_iteration_limit";
@@ -455,7 +635,10 @@ class NewtonBackend : public Backend {
         const auto ta = Clock::now();
         capped_faces += model.assemble(mode, mu_h, cap.data(), hb.data());
         t_asm += std::chrono::duration<double>(Clock::now() - ta).count();
-        ok = factor(hf, delta_exact, opt.max_correction, 0) >= 0 && solve_step();
+        if (opt.reduced_tol > 0 && reduced_step(hf, delta_exact, g, lam2))
+          ok = true, ++reduced_steps;
+        else
+          ok = factor(hf, delta_exact, opt.max_correction, 0) >= 0 && solve_step();
         if (ok) {
           ++exact_steps, used_exact = true, exact_backoff = 1;
           if (delta_exact > 0) ++corrected_steps;
@@ -612,7 +795,9 @@ class NewtonBackend : public Backend {
     msg << "; Hessian: " << opt.hessian << " " << exact_steps << " times (" << capped_faces
         << " face blocks capped in all, " << corrected_steps << " steps with inertia correction, largest delta "
         << fmt(max_delta) << " x the objective's curvature), projected " << projected_steps << " times; "
-        << factorizations << " factorizations (" << refactor << " retries with more regularization)";
+        << factorizations << " factorizations (" << refactor << " retries with more regularization); reduced solves "
+        << reduced_steps << " (mean " << fmt(reduced_steps ? double(reduced_vertices) / reduced_steps : 0.0)
+        << " strong vertices, " << pcg_iterations << " CG iterations in all, " << reduced_fallbacks << " fallbacks)";
     msg << "; time: derivatives " << fmt(t_deriv) << " s, assembly " << fmt(t_asm) << " s, factorization "
         << fmt(t_fact) << " s, line search " << fmt(t_ls) << " s";
     if (stalled_at_final) msg << "; the line search made no progress at the final mu";

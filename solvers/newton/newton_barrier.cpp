@@ -316,6 +316,18 @@ int BarrierModel::projected(const double* hf_exact, double* hf, double* hb) cons
   return assemble(HessianMode::Projected, 1.0, nullptr, hb);
 }
 
+void BarrierModel::face_coupling(double* out) const {
+  const double* Bk = blocks_.data();
+  for (int f = 0; f < m_; ++f) {
+    const double* in = Bk + static_cast<size_t>(f) * 36;
+    double mx = 0;
+    for (int K = 0; K < 6; ++K)
+      for (int L = 0; L < 6; ++L)
+        if (K / 2 != L / 2) mx = std::max(mx, std::abs(in[6 * K + L]));
+    out[f] = mx;
+  }
+}
+
 void BarrierModel::slacks(double* c) const {
   for (int f = 0; f < m_; ++f) c[f] = scratch_[static_cast<size_t>(f) * kFaceBlock];
 }

@@ -84,6 +84,10 @@ class BarrierModel {
   /// the projected barrier Hessian at mu = 1. Returns the number of face blocks that were not PSD.
   int projected(const double* hf_exact, double* hf, double* hb) const;
 
+  /// After assemble(): out[f] = the largest |entry| of face f's block that couples two different
+  /// vertices (what dropping the face's off-diagonal coupling from the matrix would drop).
+  void face_coupling(double* out) const;
+
   /// Slacks c_f = s det_f - eps_w (m entries) of the kept face data.
   void slacks(double* c) const;
 

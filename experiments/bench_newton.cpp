@@ -1,0 +1,220 @@
+// bench_newton: the native barrier-Newton back-end measured side by side with other back-ends
+// (default: Ipopt) from the same start, in one process, on the same machine.
+//
+//   bench_newton [--solvers newton,ipopt] [--init auto] [--time-limit S] [--ipopt-time-limit S]
+//                [--opt KEY=VALUE]... [--ipopt-opt KEY=VALUE]... [--repeats N] [--out FILE.json] MESH...
+//
+// MESH: a mesh file, or gen:icosphere:L / gen:bumpy:L (as sm_time_param). For every mesh the
+// initial map is computed once and every back-end starts from it. One JSON record per (mesh,
+// back-end, repeat) is written to --out (after every run, so a long batch keeps what it
+// finished): iterations, solve time, objective, status, end state, certificate, the peak
+// resident memory of the solve (VmHWM reset before it where the kernel allows), the load average
+// before and after, and the newton back-end's message (its time split). A table is printed to
+// stdout; for every mesh the relative objective gap and the speed-up of newton over each other
+// back-end are printed.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "errors.hpp"
+#include "init_maps.hpp"
+#include "mesh.hpp"
+#include "pipeline.hpp"
+#include "problem.hpp"
+#include "shapes.hpp"
+#include "solver.hpp"
+#include "topology.hpp"
+
+namespace {
+
+using namespace sm;
+using Clock = std::chrono::steady_clock;
+
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+std::string load_average() {
+  std::ifstream in("/proc/loadavg");
+  std::string a, b, c;
+  if (!(in >> a >> b >> c)) return "";
+  return a + " " + b + " " + c;
+}
+
+// Peak resident set (kB) since the last reset_peak_rss(), from /proc/self/status.
+long peak_rss_kb() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
+}
+void reset_peak_rss() {
+  std::ofstream out("/proc/self/clear_refs");
+  if (out) out << "5";
+}
+
+LoadedMesh load_mesh(const std::string& spec) {
+  if (spec.rfind("gen:", 0) != 0) return load_and_check_mesh(spec);
+  const auto colon = spec.find(':', 4);
+  if (colon == std::string::npos) throw InputError(spec + ": expected gen:icosphere:L or gen:bumpy:L");
+  const std::string kind = spec.substr(4, colon - 4);
+  const int level = std::stoi(spec.substr(colon + 1));
+  LoadedMesh lm;
+  if (kind == "icosphere") lm.mesh = shapes::icosphere(level);
+  else if (kind == "bumpy") lm.mesh = shapes::bumpy_sphere(level, 0.3, 7u);
+  else throw InputError(spec + ": unknown generator");
+  check_mesh_or_throw(lm.mesh, spec, &lm.topology, &lm.reoriented_faces);
+  return lm;
+}
+
+std::vector<std::string> split(const std::string& s, char c) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, c))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+std::pair<std::string, std::string> key_value(const std::string& kv) {
+  const auto eq = kv.find('=');
+  if (eq == std::string::npos || eq == 0) throw std::invalid_argument("expected KEY=VALUE, got '" + kv + "'");
+  return {kv.substr(0, eq), kv.substr(eq + 1)};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> solvers = {"newton", "ipopt"}, meshes;
+  std::string init = "auto", out;
+  double time_limit = 0, ipopt_time_limit = -1;
+  int repeats = 1;
+  std::vector<std::pair<std::string, std::string>> nopt, iopt;
+  try {
+    for (int i = 1; i < argc; ++i) {
+      const std::string a = argv[i];
+      auto val = [&]() -> std::string {
+        if (i + 1 >= argc) throw std::invalid_argument(a + " expects a value");
+        return argv[++i];
+      };
+      if (a == "--solvers") solvers = split(val(), ',');
+      else if (a == "--init") init = val();
+      else if (a == "--time-limit") time_limit = std::stod(val());
+      else if (a == "--ipopt-time-limit") ipopt_time_limit = std::stod(val());
+      else if (a == "--opt") nopt.push_back(key_value(val()));
+      else if (a == "--ipopt-opt") iopt.push_back(key_value(val()));
+      else if (a == "--repeats") repeats = std::stoi(val());
+      else if (a == "--out") out = val();
+      else if (a.size() > 1 && a[0] == '-') throw std::invalid_argument("unknown option " + a);
+      else meshes.push_back(a);
+    }
+    if (meshes.empty()) throw std::invalid_argument("no mesh given");
+  } catch (const std::exception& e) {
+    std::cerr << "bench_newton: " << e.what() << "\n";
+    return 1;
+  }
+  if (ipopt_time_limit < 0) ipopt_time_limit = time_limit;
+
+  nlohmann::json records = nlohmann::json::array();
+  std::printf("%-22s %7s %-8s %6s %9s %14s %-16s %-16s %6s %s\n", "mesh", "V", "solver", "iter", "solve_s",
+              "objective", "status", "end_state", "MiB", "load");
+  for (const std::string& spec : meshes) {
+    LoadedMesh lm;
+    try {
+      lm = load_mesh(spec);
+    } catch (const std::exception& e) {
+      std::cerr << "bench_newton: " << e.what() << "\n";
+      continue;
+    }
+    const TriMesh& mesh = lm.mesh;
+    const Points target = central_projection(mesh, surface_centroid(mesh));
+    SphereProblem problem(mesh.F, target, kDefaultEpsFraction);
+    const auto ti = Clock::now();
+    InitResult start = initial_map(mesh, target, parse_init_method(init));
+    const double t_init = since(ti);
+    const std::string name = spec.rfind("gen:", 0) == 0 ? spec : std::filesystem::path(spec).stem().string();
+    if (!start.success) {
+      std::printf("%-22s init failed: %s\n", name.c_str(), start.message.c_str());
+      continue;
+    }
+    struct Outcome {
+      std::string solver;
+      double objective, time_s;
+    };
+    std::vector<Outcome> outcomes;  // per solver: its last repeat
+    for (const std::string& solver : solvers) {
+      for (int r = 0; r < repeats; ++r) {
+        auto backend = create_backend(solver);
+        if (!backend) {
+          std::cerr << "bench_newton: solver '" << solver << "' not compiled in\n";
+          break;
+        }
+        SolverOptions so;
+        so.keep_trace = false;
+        so.time_limit_s = solver == "ipopt" ? ipopt_time_limit : time_limit;
+        if (solver == "newton") so.backend_options = nopt;
+        if (solver == "ipopt") so.backend_options = iopt;
+        const std::string load_before = load_average();
+        reset_peak_rss();
+        const auto ts = Clock::now();
+        SolverSummary s = backend->solve(problem, start.X, so);
+        const double t = since(ts);
+        const long rss = peak_rss_kb();
+        const std::string load_after = load_average();
+        nlohmann::json j;
+        j["mesh"] = name;
+        j["input"] = spec;
+        j["vertices"] = mesh.num_vertices();
+        j["faces"] = mesh.num_faces();
+        j["init"] = to_string(start.method);
+        j["time_init_s"] = t_init;
+        j["start_objective"] = s.initial_objective;
+        j["solver"] = solver;
+        j["repeat"] = r;
+        j["iterations"] = s.iterations;
+        j["time_solve_s"] = t;
+        j["objective"] = s.final_objective;
+        j["status"] = to_string(s.status);
+        j["end_state"] = to_string(s.end_state);
+        j["valid"] = s.certificate.valid;
+        j["certificate"] = certificate_json(s.certificate);
+        j["peak_rss_mib"] = rss > 0 ? rss / 1024.0 : -1.0;
+        j["load_before"] = load_before;
+        j["load_after"] = load_after;
+        j["message"] = s.message;
+        nlohmann::json o = nlohmann::json::object();
+        for (const auto& [k, v] : s.options_used) o[k] = v;
+        j["options"] = o;
+        records.push_back(j);
+        if (!out.empty()) {
+          try {
+            write_json_file(out, records);
+          } catch (const std::exception& e) {
+            std::cerr << "bench_newton: " << e.what() << "\n";
+            return 4;
+          }
+        }
+        std::printf("%-22s %7d %-8s %6d %9.3f %14.9f %-16s %-16s %6.0f %s\n", name.c_str(), mesh.num_vertices(),
+                    solver.c_str(), s.iterations, t, s.final_objective, to_string(s.status), to_string(s.end_state),
+                    rss / 1024.0, load_after.c_str());
+        std::fflush(stdout);
+        if (r == repeats - 1) outcomes.push_back({solver, s.final_objective, t});
+      }
+    }
+    if (outcomes.size() >= 2 && outcomes[0].solver == "newton") {
+      for (size_t k = 1; k < outcomes.size(); ++k) {
+        const Outcome &nw = outcomes[0], &o = outcomes[k];
+        std::printf("  %s: newton vs %s: objective gap (newton - other) / other = %.3e, speed-up %.1fx\n",
+                    name.c_str(), o.solver.c_str(), (nw.objective - o.objective) / std::abs(o.objective),
+                    o.time_s / nw.time_s);
+      }
+    }
+  }
+  return 0;
+}
