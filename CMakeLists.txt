@@ -39,6 +39,7 @@ endif()
 
 add_subdirectory(core)
 add_subdirectory(solvers)
+add_subdirectory(render)
 add_subdirectory(cli)
 
 if(SPHEREMORPH_BUILD_TESTS)

@@ -11,3 +11,8 @@ target_link_libraries(sm_time_param PRIVATE sm_pipeline)
 # Native barrier-Newton back-end against Ipopt from the same start (results/newton/).
 add_executable(bench_newton bench_newton.cpp)
 target_link_libraries(bench_newton PRIVATE sm_pipeline)
+
+# Morph renderer throughput through OSMesa (results/bench_render.json).
+add_executable(bench_render bench_render.cpp)
+target_link_libraries(bench_render PRIVATE sm_render nlohmann_json::nlohmann_json CLI11::CLI11)
+target_compile_definitions(bench_render PRIVATE SM_GIT_REV="${SPHEREMORPH_GIT_REV}" SM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

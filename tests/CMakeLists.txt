@@ -22,6 +22,9 @@ sm_unit_test(test_newton SOURCES test_newton.cpp LIBS sm_solvers)
 sm_unit_test(test_conformance SOURCES test_conformance.cpp LIBS sm_solvers)
 sm_unit_test(test_backend_options SOURCES test_backend_options.cpp LIBS sm_solver_api)
 
+# Morph renderer (OSMesa frames, GIF, glTF); reads its outputs back with libpng and tinygltf.
+sm_unit_test(test_render SOURCES test_render.cpp LIBS sm_render PNG::PNG TinyGLTF::TinyGLTF)
+
 # Regression over ../shared/data/meshes (label "regression"; skipped with a message when absent).
 add_executable(test_regression test_regression.cpp)
 target_link_libraries(test_regression PRIVATE sm_pipeline GTest::gtest_main)
