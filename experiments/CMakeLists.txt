@@ -16,3 +16,7 @@ target_link_libraries(bench_newton PRIVATE sm_pipeline)
 add_executable(bench_render bench_render.cpp)
 target_link_libraries(bench_render PRIVATE sm_render nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_definitions(bench_render PRIVATE SM_GIT_REV="${SPHEREMORPH_GIT_REV}" SM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+# Overlay of two spherical maps + projection (results/bench_overlay.json).
+add_executable(bench_overlay bench_overlay.cpp)
+target_link_libraries(bench_overlay PRIVATE sm_overlay sm_param benchmark::benchmark_main)

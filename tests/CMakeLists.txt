@@ -25,6 +25,13 @@ sm_unit_test(test_backend_options SOURCES test_backend_options.cpp LIBS sm_solve
 # Morph renderer (OSMesa frames, GIF, glTF); reads its outputs back with libpng and tinygltf.
 sm_unit_test(test_render SOURCES test_render.cpp LIBS sm_render PNG::PNG TinyGLTF::TinyGLTF)
 
+# Overlay of two spherical maps; checked against CGAL's arrangement of geodesic arcs.
+sm_unit_test(test_overlay SOURCES test_overlay.cpp LIBS sm_overlay sm_param)
+sm_unit_test(test_overlay_cgal SOURCES test_overlay_cgal.cpp LIBS sm_overlay CGAL::CGAL)
+if(SPHEREMORPH_SANITIZE)  # CGAL's arrangement iterators trip UBSan's vptr check (CGAL issue #9140: a false positive)
+  target_compile_options(test_overlay_cgal PRIVATE -fno-sanitize=vptr)
+endif()
+
 # Regression over ../shared/data/meshes (label "regression"; skipped with a message when absent).
 add_executable(test_regression test_regression.cpp)
 target_link_libraries(test_regression PRIVATE sm_pipeline GTest::gtest_main)

@@ -1,0 +1,50 @@
+#pragma once
+// Overlay (merging) of two certified spherical maps (paper Section 4) and projection of the merged
+// vertices onto both meshes: the common topology through which A morphs into B.
+//
+// The merged mesh has every vertex of A, every vertex of B and every crossing of an edge of A with
+// an edge of B (V = V_A + V_B + K); its faces fan-triangulate the convex regions "face of A
+// intersected with face of B" (F = 2V - 4). Every combinatorial decision is an exact orientation
+// predicate on the stored doubles; exact degeneracies (a vertex of one map on an edge or vertex of
+// the other, overlapping arcs) are resolved by a small seeded random rotation of B's sphere.
+#include <vector>
+
+#include "mesh.hpp"
+
+namespace sm {
+
+struct OverlayOptions {
+  unsigned seed = 1;          ///< seed of the random rotation used to resolve degeneracies
+  int max_retries = 8;        ///< rotations tried before giving up (then throw std::runtime_error)
+  /// Angle (radians) of the first resolving rotation; retry k uses rotation_angle * 10^(k-1)
+  /// (capped at pi). Small, so the A-B correspondence of the maps is kept (the morph is unchanged
+  /// to the eye) while the exact coincidences disappear.
+  double rotation_angle = 1e-6;
+};
+
+struct OverlayResult {
+  TriMesh on_a;               ///< merged topology with positions on mesh A
+  TriMesh on_b;               ///< same faces and vertex order, positions on mesh B
+  Points sphere;              ///< merged vertices on the unit sphere (A's sphere frame)
+  std::vector<int> face_a, face_b;   ///< per merged face: containing face of A / of B
+  int num_a_vertices = 0, num_b_vertices = 0, num_intersections = 0;  ///< V_A, V_B, K
+  int retries = 0;            ///< rotations applied to resolve degeneracies (0 = none needed)
+  Eigen::Matrix3d rotation_b = Eigen::Matrix3d::Identity(); ///< rotation applied to S_B
+  /// Phases: locate = checks of the inputs (certificates, rotated B) and the seed point location
+  /// (one vertex of each map, by a scan); trace = tracing every edge of A across B and of B across A
+  /// (this walk also locates all other vertices) and matching the crossings; triangulate = the
+  /// merged half-edge graph, its regions and their fans; project = positions on A and on B.
+  /// Attempts abandoned for a degeneracy count in the phase where they stopped.
+  double time_locate_s = 0, time_trace_s = 0, time_triangulate_s = 0, time_project_s = 0;
+};
+
+/// Overlays the spherical map sphere_a (#V_A x 3) of mesh a with sphere_b (#V_B x 3) of mesh b.
+/// Merged vertices are ordered: A's vertices (same indices), then B's (offset V_A), then the K
+/// crossings. sphere rows of B's vertices are rotation_b * sphere_b rows.
+/// Throws sm::InputError if either map is not certified valid (says which and why) or a mesh is
+/// not a closed manifold triangle mesh; std::runtime_error when no rotation within max_retries
+/// removed every exact degeneracy.
+OverlayResult overlay_spherical_meshes(const TriMesh& a, const Points& sphere_a, const TriMesh& b,
+                                       const Points& sphere_b, const OverlayOptions& options = {});
+
+}  // namespace sm
