@@ -4,5 +4,9 @@ target_include_directories(sm_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(sm_pipeline PUBLIC sm_solvers nlohmann_json::nlohmann_json)
 target_compile_definitions(sm_pipeline PRIVATE SM_GIT_REV="${SPHEREMORPH_GIT_REV}" SM_IPOPT_VERSION="${IPOPT_VERSION}")
 
+# The morph pipeline: maps, overlay, export and rendering.
+add_library(sm_morph morph.cpp)
+target_link_libraries(sm_morph PUBLIC sm_pipeline sm_overlay sm_render)
+
 add_executable(spheremorph main.cpp)
-target_link_libraries(spheremorph PRIVATE sm_pipeline CLI11::CLI11)
+target_link_libraries(spheremorph PRIVATE sm_morph CLI11::CLI11)

@@ -13,6 +13,7 @@
 #include <iostream>
 
 #include "errors.hpp"
+#include "morph.hpp"
 #include "pipeline.hpp"
 
 namespace {
@@ -220,6 +221,43 @@ int cmd_param(const ParamArgs& a) {
   return kOk;
 }
 
+struct MorphArgs {
+  std::string a, b, dir, sphere_a, sphere_b, size = "512x512";
+  int frames = RenderOptions{}.frames;
+  bool no_render = false, no_gif = false;
+};
+
+int cmd_morph(const MorphArgs& m, const ParamArgs& pa) {
+  MorphRequest req;
+  req.param = param_request(pa);
+  req.sphere_a = m.sphere_a;
+  req.sphere_b = m.sphere_b;
+  int w = 0, h = 0;
+  char rest = 0;
+  if (std::sscanf(m.size.c_str(), "%dx%d%c", &w, &h, &rest) != 2 || w < 16 || h < 16 || w > 8192 || h > 8192)
+    throw std::invalid_argument("--size expects WxH with 16 <= W, H <= 8192, got '" + m.size + "'");
+  req.render.width = w;
+  req.render.height = h;
+  req.render.frames = m.frames;
+  req.render_frames = !m.no_render;
+  req.make_gif = !m.no_gif;
+  Progress progress(!pa.quiet && isatty(STDERR_FILENO));
+  req.param.solver_options.progress = [&progress](const IterationRecord& r) { progress(r); };
+
+  const MorphRun run = run_morph(m.a, m.b, m.dir, req);
+  progress.done();
+  if (!pa.quiet) {
+    for (const auto& w : run.warnings) std::cerr << "spheremorph: warning: " << w << "\n";
+    const OverlayResult& o = run.overlay;
+    std::cerr << "spheremorph: morph " << m.a << " (|V|=" << run.a.input.mesh.num_vertices() << ") -> " << m.b
+              << " (|V|=" << run.b.input.mesh.num_vertices() << "): merged |V|=" << o.on_a.num_vertices()
+              << " |F|=" << o.on_a.num_faces() << " K=" << o.num_intersections << "; maps "
+              << run.a.time_map_s + run.b.time_map_s << " s, overlay " << run.time_overlay_s << " s, render "
+              << run.time_render_s << " s; written to " << m.dir << "\n";
+  }
+  return kOk;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -248,6 +286,21 @@ int main(int argc, char** argv) {
   info->add_flag("--json", info_json, "print JSON");
   info->footer(kExitCodes);
 
+  MorphArgs ma;
+  ParamArgs mpa;
+  auto* morph = app.add_subcommand("morph", "morph between two meshes: merged meshes, glTF morph target, rendered frames");
+  morph->add_option("A", ma.a, "source mesh (t = 0)")->required();
+  morph->add_option("B", ma.b, "target mesh (t = 1)")->required();
+  morph->add_option("-o,--output", ma.dir, "output directory (created if missing; its parent must exist)")->required();
+  morph->add_option("--frames", ma.frames, "rendered frames from t = 0 to 1")->check(CLI::Range(2, 100000))->capture_default_str();
+  morph->add_option("--size", ma.size, "frame size WxH in pixels")->capture_default_str();
+  morph->add_option("--sphere-a", ma.sphere_a, "precomputed certified spherical map of A (as `param -o` writes it)");
+  morph->add_option("--sphere-b", ma.sphere_b, "precomputed certified spherical map of B");
+  morph->add_flag("--no-render", ma.no_render, "skip the frames and the GIF");
+  morph->add_flag("--no-gif", ma.no_gif, "skip the GIF (frames are still rendered)");
+  add_param_options(morph, mpa);
+  morph->footer(kExitCodes);
+
   auto* solvers = app.add_subcommand("solvers", "list the compiled-in back-ends and their capabilities");
 
   try {
@@ -259,6 +312,7 @@ int main(int argc, char** argv) {
 
   try {
     if (*param) return cmd_param(pa);
+    if (*morph) return cmd_morph(ma, mpa);
     if (*check) return cmd_check(check_in, check_sphere);
     if (*info) return cmd_info(info_in, info_json);
     if (*solvers) {

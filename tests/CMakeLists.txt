@@ -42,3 +42,8 @@ gtest_discover_tests(test_regression PROPERTIES LABELS regression TIMEOUT 900 DI
 sm_unit_test(test_cli SOURCES test_cli.cpp LIBS sm_mesh nlohmann_json::nlohmann_json)
 target_compile_definitions(test_cli PRIVATE SM_CLI="$<TARGET_FILE:spheremorph>")
 add_dependencies(test_cli spheremorph)
+
+# `spheremorph morph` end to end: outputs, merged meshes, stats, refusals.
+sm_unit_test(test_morph SOURCES test_morph.cpp LIBS sm_mesh nlohmann_json::nlohmann_json)
+target_compile_definitions(test_morph PRIVATE SM_CLI="$<TARGET_FILE:spheremorph>")
+add_dependencies(test_morph spheremorph)

@@ -1,0 +1,204 @@
+#include "morph.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+
+#include "errors.hpp"
+#include "mesh_io.hpp"
+
+namespace sm {
+namespace {
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// The names run_morph writes (stats.json last: it marks a complete morph).
+const char* const kOutputs[] = {"merged_a.obj", "merged_b.obj", "morph.glb", "frames", "morph.gif"};
+const char* const kStats = "stats.json";
+
+nlohmann::json side_json(const MorphSide& s) {
+  nlohmann::json j = {{"input", s.path},
+                      {"vertices", s.input.mesh.num_vertices()},
+                      {"faces", s.input.mesh.num_faces()},
+                      {"reoriented_faces", s.input.reoriented_faces},
+                      {"map_source", s.source},
+                      {"time_load_s", s.time_load_s},
+                      {"time_map_s", s.time_map_s},
+                      {"certificate", certificate_json(s.certificate)}};
+  if (s.has_run) {
+    const SolverSummary& r = s.run.solve;
+    j["param"] = {{"init", to_string(s.run.init.method)}, {"solver", r.backend},
+                  {"status", to_string(r.status)},        {"end_state", to_string(r.end_state)},
+                  {"iterations", r.iterations},           {"objective", r.final_objective},
+                  {"time_init_s", s.run.time_init_s},     {"time_solve_s", s.run.time_solve_s}};
+  }
+  return j;
+}
+
+// Staging directory inside dir; removed on destruction unless committed.
+class Staging {
+ public:
+  explicit Staging(const fs::path& dir) : dir_(dir), path_(dir / (".morph-staging-" + std::to_string(::getpid()))) {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+    if (!fs::create_directory(path_, ec) || ec) throw IOError(dir.string() + ": cannot create a staging directory in it");
+  }
+  ~Staging() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  const fs::path& path() const { return path_; }
+  // Moves the staged outputs into dir: stale outputs of an earlier morph (stats.json first) are
+  // removed, then the new ones renamed in, stats.json last.
+  void commit() {
+    std::error_code ec;
+    fs::remove(dir_ / kStats, ec);
+    for (const char* name : kOutputs) fs::remove_all(dir_ / name, ec);
+    for (const char* name : kOutputs) move_in(name);
+    move_in(kStats);
+  }
+
+ private:
+  void move_in(const char* name) {
+    if (!fs::exists(path_ / name)) return;
+    std::error_code ec;
+    fs::rename(path_ / name, dir_ / name, ec);
+    if (ec) throw IOError((dir_ / name).string() + ": cannot be moved into place: " + ec.message());
+  }
+  fs::path dir_, path_;
+};
+
+void prepare_output_dir(const fs::path& dir) {
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec)) throw IOError(dir.string() + ": exists and is not a directory");
+  if (!fs::exists(dir, ec)) {
+    const fs::path parent = dir.has_parent_path() ? dir.parent_path() : fs::path(".");
+    if (!fs::is_directory(parent, ec)) throw IOError(dir.string() + ": parent directory " + parent.string() + " does not exist");
+    if (!fs::create_directory(dir, ec) || ec) throw IOError(dir.string() + ": cannot be created: " + ec.message());
+  }
+  if (::access(dir.c_str(), W_OK) != 0) throw IOError(dir.string() + ": is not writable");
+}
+}  // namespace
+
+Points read_sphere_map(const std::string& sphere_path, const TriMesh& mesh, const std::string& mesh_path) {
+  const TriMesh s = read_mesh(sphere_path);
+  if (s.num_vertices() != mesh.num_vertices())
+    throw InputError(sphere_path + ": has " + std::to_string(s.num_vertices()) + " vertices, " + mesh_path + " has " +
+                     std::to_string(mesh.num_vertices()));
+  if (s.num_faces() != mesh.num_faces() || s.F != mesh.F)
+    throw InputError(sphere_path + ": its faces are not those of " + mesh_path +
+                     " (a spherical map must keep the mesh's vertex order and faces, as `spheremorph param -o` writes it)");
+  return s.V;
+}
+
+MorphSide prepare_morph_side(const std::string& mesh_path, const std::string& sphere_path, const ParamRequest& param) {
+  MorphSide side;
+  side.path = mesh_path;
+  const auto t0 = Clock::now();
+  side.input = load_and_check_mesh(mesh_path);
+  side.time_load_s = since(t0);
+  const auto t1 = Clock::now();
+  if (!sphere_path.empty()) {
+    side.source = sphere_path;
+    side.sphere = read_sphere_map(sphere_path, side.input.mesh, mesh_path);
+    side.certificate = certify_sphere_map(side.input.mesh.F, side.sphere);
+    if (!side.certificate.valid)
+      throw InputError(sphere_path + ": is not a certified-valid spherical map of " + mesh_path + ":\n" +
+                       side.certificate.report());
+  } else {
+    side.source = "param";
+    side.run = run_param(side.input.mesh, param);
+    side.has_run = true;
+    if (!side.run.valid)
+      throw SolveError(mesh_path + ": no valid spherical map: " + side.run.solve.message + "\n" +
+                       side.run.solve.certificate.report());
+    side.sphere = side.run.solve.X;
+    side.certificate = side.run.solve.certificate;
+  }
+  side.time_map_s = since(t1);
+  return side;
+}
+
+MorphRun run_morph(const std::string& path_a, const std::string& path_b, const std::string& dir_path,
+                   const MorphRequest& req) {
+  const auto t0 = Clock::now();
+  const fs::path dir(dir_path);
+  prepare_output_dir(dir);  // refuse an unusable DIR before any expensive work
+
+  MorphRun run;
+  run.a = prepare_morph_side(path_a, req.sphere_a, req.param);
+  run.b = prepare_morph_side(path_b, req.sphere_b, req.param);
+  for (const MorphSide* s : {&run.a, &run.b})
+    if (s->has_run && !s->run.succeeded())
+      run.warnings.push_back(s->path + ": the solver stopped before convergence (" + to_string(s->run.solve.status) +
+                             "); its certified-valid " + to_string(s->run.solve.end_state) + " is used");
+
+  const auto t1 = Clock::now();
+  run.overlay = overlay_spherical_meshes(run.a.input.mesh, run.a.sphere, run.b.input.mesh, run.b.sphere, req.overlay);
+  run.time_overlay_s = since(t1);
+
+  Staging staging(dir);
+  const auto t2 = Clock::now();
+  const fs::path& st = staging.path();
+  write_mesh((st / "merged_a.obj").string(), run.overlay.on_a);
+  write_mesh((st / "merged_b.obj").string(), run.overlay.on_b);
+  write_morph_glb((st / "morph.glb").string(), run.overlay.on_a.F, run.overlay.on_a.V, run.overlay.on_b.V);
+  run.time_export_s = since(t2);
+  if (req.render_frames) {
+    const auto t3 = Clock::now();
+    std::error_code ec;
+    fs::create_directory(st / "frames", ec);
+    if (ec) throw IOError((st / "frames").string() + ": cannot be created");
+    run.render = render_morph_frames(run.overlay.on_a.F, run.overlay.on_a.V, run.overlay.on_b.V,
+                                     (st / "frames").string(), req.render);
+    if (req.make_gif) make_gif((st / "frames").string(), (st / "morph.gif").string());
+    run.time_render_s = since(t3);
+  }
+  run.time_total_s = since(t0);
+  write_json_file((st / kStats).string(), morph_stats(run, req));
+  staging.commit();
+  return run;
+}
+
+nlohmann::json morph_stats(const MorphRun& run, const MorphRequest& req) {
+  const OverlayResult& o = run.overlay;
+  nlohmann::json j;
+  j["a"] = side_json(run.a);
+  j["b"] = side_json(run.b);
+  j["merged"] = {{"vertices", o.on_a.num_vertices()},
+                 {"faces", o.on_a.num_faces()},
+                 {"intersections", o.num_intersections},
+                 {"vertices_from_a", o.num_a_vertices},
+                 {"vertices_from_b", o.num_b_vertices},
+                 {"degeneracy_retries", o.retries}};
+  j["times_s"] = {{"load", run.a.time_load_s + run.b.time_load_s},
+                  {"maps", run.a.time_map_s + run.b.time_map_s},
+                  {"overlay", run.time_overlay_s},
+                  {"overlay_locate", o.time_locate_s},
+                  {"overlay_trace", o.time_trace_s},
+                  {"overlay_triangulate", o.time_triangulate_s},
+                  {"projection", o.time_project_s},
+                  {"export", run.time_export_s},
+                  {"render", run.time_render_s},
+                  {"total", run.time_total_s}};
+  j["render"] = {{"enabled", req.render_frames},
+                 {"frames", run.render.frames},
+                 {"width", req.render.width},
+                 {"height", req.render.height},
+                 {"fps", run.render.fps},
+                 {"samples", run.render.samples},
+                 {"gl_renderer", run.render.gl_renderer},
+                 {"gl_version", run.render.gl_version},
+                 {"gif", req.render_frames && req.make_gif}};
+  j["param"] = {{"init", to_string(req.param.init)},
+                {"solver", req.param.solver},
+                {"constraint_mode", to_string(req.param.constraints)},
+                {"eps_fraction", req.param.eps_fraction}};
+  j["warnings"] = run.warnings;
+  j["identity"] = run_identity();
+  return j;
+}
+
+}  // namespace sm

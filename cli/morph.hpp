@@ -1,0 +1,64 @@
+#pragma once
+// The morph pipeline (paper Section 4, Figure 2): certified spherical maps of two meshes, their
+// overlay (merged topology with positions on both shapes), and the outputs a user watches or opens
+// elsewhere: merged_a.obj / merged_b.obj, morph.glb (one morph target), frames/frame_NNNN.png
+// rendered headless by the shared GLSL program, morph.gif, and stats.json.
+//
+// Output discipline: everything is written into a staging directory inside DIR first and moved into
+// place only when all of it succeeded, stats.json last (its presence marks a complete morph); on any
+// failure the staging directory is removed and DIR holds no new or stale morph outputs.
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "overlay.hpp"
+#include "pipeline.hpp"
+#include "render.hpp"
+
+namespace sm {
+
+struct MorphRequest {
+  ParamRequest param;              ///< how each mesh is mapped when no precomputed map is given
+  std::string sphere_a, sphere_b;  ///< optional precomputed maps (mesh files: the mesh's vertex order and faces)
+  OverlayOptions overlay;
+  RenderOptions render;
+  bool render_frames = true;       ///< frames/ (and the GIF) through OSMesa
+  bool make_gif = true;            ///< morph.gif from the frames (ImageMagick)
+};
+
+/// One side of the morph: the checked mesh and its certified spherical map.
+struct MorphSide {
+  std::string path;
+  LoadedMesh input;
+  Points sphere;                   ///< certified map, #V x 3
+  Certificate certificate;
+  std::string source;              ///< "param" (computed here) or the map file
+  bool has_run = false;
+  ParamRun run;                    ///< the param run when source == "param"
+  double time_load_s = 0, time_map_s = 0;
+};
+
+struct MorphRun {
+  MorphSide a, b;
+  OverlayResult overlay;
+  RenderStats render;
+  double time_overlay_s = 0, time_export_s = 0, time_render_s = 0, time_total_s = 0;
+  std::vector<std::string> warnings;  ///< e.g. a map from a solve that stopped at a limit
+};
+
+/// Reads a spherical map file for a checked mesh: same vertex count and the same faces (the file as
+/// written by `spheremorph param -o`). Throws InputError naming the file and the mismatch.
+Points read_sphere_map(const std::string& sphere_path, const TriMesh& mesh, const std::string& mesh_path);
+
+/// Loads and checks a mesh and gives it a certified map (from the file, or by run_param).
+/// Throws InputError (bad mesh, map file not matching or not certified) or SolveError (no valid map).
+MorphSide prepare_morph_side(const std::string& mesh_path, const std::string& sphere_path, const ParamRequest& param);
+
+/// Maps both meshes, overlays them and writes every output into dir (see the file comment).
+/// Throws InputError, SolveError, IOError.
+MorphRun run_morph(const std::string& path_a, const std::string& path_b, const std::string& dir,
+                   const MorphRequest& request);
+
+/// The stats.json record of a morph run.
+nlohmann::json morph_stats(const MorphRun& run, const MorphRequest& request);
+
+}  // namespace sm

@@ -1,0 +1,140 @@
+// `spheremorph morph` as a user meets it: the outputs and their names, the merged meshes on both
+// shapes, the stats record, and the refusals (bad mesh, uncertified map, unusable DIR) that leave no
+// morph outputs behind.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "mesh_io.hpp"
+#include "shapes.hpp"
+#include "topology.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace sm;
+
+class Morph : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("sm_test_morph_" + std::to_string(::getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    write_mesh(p("a.off"), shapes::bumpy_sphere(2, 0.3, 3));
+    write_mesh(p("b.obj"), shapes::spiky_star(2, 6, 1.8));
+    std::ofstream(p("open.off")) << "OFF\n4 3 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n";
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string p(const std::string& name) const { return (dir_ / name).string(); }
+  int run(const std::string& args) {
+    const std::string log = p("log.txt");
+    const std::string cmd = std::string(SM_CLI) + " " + args + " > " + log + " 2>&1";
+    const int st = std::system(cmd.c_str());
+    std::ifstream in(log);
+    out_.assign(std::istreambuf_iterator<char>(in), {});
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  }
+  // No morph output (and no staging directory) in dir.
+  static void expect_no_outputs(const fs::path& dir) {
+    for (const char* n : {"merged_a.obj", "merged_b.obj", "morph.glb", "frames", "morph.gif", "stats.json"})
+      EXPECT_FALSE(fs::exists(dir / n)) << (dir / n);
+    if (!fs::is_directory(dir)) return;
+    for (const auto& e : fs::directory_iterator(dir)) {
+      EXPECT_EQ(e.path().filename().string().rfind(".morph-staging", 0), std::string::npos) << e.path();
+    }
+  }
+  fs::path dir_;
+  std::string out_;
+};
+
+TEST_F(Morph, WritesEveryOutputWithConsistentMergedMeshes) {
+  const std::string out = p("out");
+  ASSERT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + out +
+                " --solver newton --frames 4 --size 48x40 -q"), 0) << out_;
+  for (const char* n : {"merged_a.obj", "merged_b.obj", "morph.glb", "morph.gif", "stats.json"})
+    EXPECT_TRUE(fs::exists(fs::path(out) / n)) << n;
+  for (int k = 0; k < 4; ++k) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "frames/frame_%04d.png", k);
+    EXPECT_TRUE(fs::exists(fs::path(out) / name)) << name;
+  }
+  EXPECT_FALSE(fs::exists(fs::path(out) / "frames/frame_0004.png"));
+
+  const TriMesh ma = read_mesh(out + "/merged_a.obj"), mb = read_mesh(out + "/merged_b.obj");
+  EXPECT_EQ(ma.F, mb.F);  // one topology, two shapes
+  ASSERT_EQ(ma.num_vertices(), mb.num_vertices());
+  const TopologyReport t = analyse_topology(ma);
+  EXPECT_TRUE(t.accepted);
+  EXPECT_EQ(t.genus, 0);
+  EXPECT_EQ(ma.num_faces(), 2 * ma.num_vertices() - 4);
+
+  std::ifstream in(out + "/stats.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  const TriMesh a = read_mesh(p("a.off")), b = read_mesh(p("b.obj"));
+  EXPECT_EQ(j["a"]["vertices"], a.num_vertices());
+  EXPECT_EQ(j["b"]["faces"], b.num_faces());
+  EXPECT_EQ(j["merged"]["vertices"], ma.num_vertices());
+  EXPECT_EQ(j["merged"]["faces"], ma.num_faces());
+  EXPECT_EQ(j["merged"]["vertices"].get<int>(),
+            a.num_vertices() + b.num_vertices() + j["merged"]["intersections"].get<int>());
+  EXPECT_EQ(j["a"]["certificate"]["valid"], true);
+  EXPECT_EQ(j["b"]["certificate"]["valid"], true);
+  for (const char* k : {"maps", "overlay", "projection", "render", "total"}) EXPECT_TRUE(j["times_s"].contains(k)) << k;
+  EXPECT_EQ(j["render"]["frames"], 4);
+  // A's vertices come first in the merged mesh, at A's positions exactly.
+  for (int i = 0; i < a.num_vertices(); ++i) ASSERT_EQ(ma.V.row(i), a.V.row(i)) << i;
+}
+
+TEST_F(Morph, PrecomputedMapsAreUsedAndUncertifiedOnesRefused) {
+  ASSERT_EQ(run("param " + p("a.off") + " -o " + p("sa.obj") + " --solver newton -q"), 0) << out_;
+  ASSERT_EQ(run("param " + p("b.obj") + " -o " + p("sb.obj") + " --solver newton -q"), 0) << out_;
+  ASSERT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + p("out") + " --sphere-a " + p("sa.obj") +
+                " --sphere-b " + p("sb.obj") + " --no-render -q"), 0) << out_;
+  std::ifstream in(p("out/stats.json"));
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["a"]["map_source"], p("sa.obj"));
+  EXPECT_FALSE(fs::exists(p("out/frames")));
+
+  // A folded "map": A's own geometry is not on the sphere and not a valid map.
+  EXPECT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + p("bad") + " --sphere-a " + p("a.off") +
+                " --sphere-b " + p("sb.obj") + " --no-render -q"), 2) << out_;
+  EXPECT_NE(out_.find("certified"), std::string::npos) << out_;
+  expect_no_outputs(p("bad"));
+  // A map of the other mesh: wrong vertex count.
+  EXPECT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + p("bad") + " --sphere-a " + p("sb.obj") +
+                " --no-render -q"), 2) << out_;
+  EXPECT_NE(out_.find("vertices"), std::string::npos) << out_;
+  expect_no_outputs(p("bad"));
+}
+
+TEST_F(Morph, BadInputsAreRefusedWithoutOutputs) {
+  EXPECT_EQ(run("morph " + p("open.off") + " " + p("b.obj") + " -o " + p("o1") + " -q"), 2) << out_;
+  EXPECT_NE(out_.find("open.off"), std::string::npos) << out_;
+  expect_no_outputs(p("o1"));
+  EXPECT_EQ(run("morph " + p("a.off") + " " + p("missing.obj") + " -o " + p("o2") + " -q"), 2) << out_;
+  expect_no_outputs(p("o2"));
+  // DIR whose parent does not exist, and DIR that is a file.
+  EXPECT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + p("no/such/dir") + " -q"), 4) << out_;
+  EXPECT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + p("a.off") + " -q"), 4) << out_;
+  EXPECT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + p("o3") + " --size 10 -q"), 1) << out_;
+  EXPECT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + p("o3") + " --frames 1 -q"), 1) << out_;
+  expect_no_outputs(p("o3"));
+}
+
+TEST_F(Morph, ARerunReplacesTheOutputsOfAnEarlierOne) {
+  const std::string out = p("out");
+  ASSERT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + out + " --solver newton --frames 3 --size 32x32 -q"), 0)
+      << out_;
+  ASSERT_TRUE(fs::exists(out + "/frames/frame_0002.png"));
+  ASSERT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + out + " --solver newton --frames 2 --size 32x32 -q"), 0)
+      << out_;
+  EXPECT_TRUE(fs::exists(out + "/frames/frame_0001.png"));
+  EXPECT_FALSE(fs::exists(out + "/frames/frame_0002.png"));  // no stale frame of the first run
+}
+
+}  // namespace
