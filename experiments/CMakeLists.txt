@@ -20,3 +20,8 @@ target_compile_definitions(bench_render PRIVATE SM_GIT_REV="${SPHEREMORPH_GIT_RE
 # Overlay of two spherical maps + projection (results/bench_overlay.json).
 add_executable(bench_overlay bench_overlay.cpp)
 target_link_libraries(bench_overlay PRIVATE sm_overlay sm_param benchmark::benchmark_main)
+
+# The experiments runner: declared matrices (experiments/tables/*.json) of meshes x inits x back-ends.
+add_executable(sm_experiment experiment.cpp)
+target_link_libraries(sm_experiment PRIVATE sm_pipeline)
+target_compile_definitions(sm_experiment PRIVATE SM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -47,3 +47,11 @@ add_dependencies(test_cli spheremorph)
 sm_unit_test(test_morph SOURCES test_morph.cpp LIBS sm_mesh nlohmann_json::nlohmann_json)
 target_compile_definitions(test_morph PRIVATE SM_CLI="$<TARGET_FILE:spheremorph>")
 add_dependencies(test_morph spheremorph)
+
+# Levels of detail and the experiments runner (run as a batch system would; sm_experiment is
+# built with the experiments).
+if(SPHEREMORPH_BUILD_BENCHMARKS)
+  sm_unit_test(test_experiment SOURCES test_experiment.cpp LIBS sm_mesh nlohmann_json::nlohmann_json)
+  target_compile_definitions(test_experiment PRIVATE SM_EXPERIMENT="$<TARGET_FILE:sm_experiment>")
+  add_dependencies(test_experiment sm_experiment)
+endif()

@@ -1,0 +1,120 @@
+// Decimation to a target |V| with OpenMesh's Decimater.
+//
+// Each step collapses the halfedge (p -> q) of lowest quadric error (Garland-Heckbert: the sum of
+// squared distances of q to the planes of the faces around p, ModQuadricT). OpenMesh's
+// is_collapse_ok() enforces the link condition, so on a closed 2-manifold every collapse keeps
+// the mesh closed, manifold and of the same genus (V-1, E-3, F-2: chi unchanged). Two binary
+// guards veto collapses that would make the mesh a poor input for the parameterization: one that
+// turns any face normal by more than max_normal_deviation_deg (ModNormalFlippingT: no fold-over)
+// and one that creates a face of aspect ratio worse than max_aspect_ratio (ModAspectRatioT: no
+// slivers). When the guards block all remaining collapses before the target is reached they are
+// relaxed (doubled) and decimation continues, up to a few times; the count is reported.
+#include "decimate.hpp"
+
+#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+#include <OpenMesh/Tools/Decimater/DecimaterT.hh>
+#include <OpenMesh/Tools/Decimater/ModAspectRatioT.hh>
+#include <OpenMesh/Tools/Decimater/ModNormalFlippingT.hh>
+#include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "errors.hpp"
+
+namespace sm {
+namespace {
+
+struct DoubleTraits : public OpenMesh::DefaultTraits {
+  typedef OpenMesh::Vec3d Point;
+  typedef OpenMesh::Vec3d Normal;
+};
+using OMesh = OpenMesh::TriMesh_ArrayKernelT<DoubleTraits>;
+
+OMesh to_openmesh(const TriMesh& m) {
+  OMesh om;
+  std::vector<OMesh::VertexHandle> vh(m.num_vertices());
+  for (int i = 0; i < m.num_vertices(); ++i) vh[i] = om.add_vertex(OMesh::Point(m.V(i, 0), m.V(i, 1), m.V(i, 2)));
+  for (int f = 0; f < m.num_faces(); ++f) {
+    const auto fh = om.add_face(vh[m.F(f, 0)], vh[m.F(f, 1)], vh[m.F(f, 2)]);
+    if (!fh.is_valid()) throw InputError("decimate: face " + std::to_string(f) + " cannot be added (not manifold)");
+  }
+  return om;
+}
+
+TriMesh from_openmesh(const OMesh& om) {
+  TriMesh m;
+  m.V.resize(static_cast<Eigen::Index>(om.n_vertices()), 3);
+  m.F.resize(static_cast<Eigen::Index>(om.n_faces()), 3);
+  for (const auto v : om.vertices()) {
+    const auto& p = om.point(v);
+    m.V.row(v.idx()) << p[0], p[1], p[2];
+  }
+  for (const auto f : om.faces()) {
+    int k = 0;
+    for (const auto v : om.fv_ccw_range(f)) m.F(f.idx(), k++) = v.idx();
+  }
+  return m;
+}
+
+}  // namespace
+
+DecimateResult decimate_to_vertices(const TriMesh& mesh, const DecimateOptions& options) {
+  const TopologyReport in = analyse_topology(mesh);
+  if (!in.accepted || in.genus != 0)
+    throw InputError("decimate: the input is not a closed, manifold, genus-0 mesh");
+  const int target = options.target_vertices;
+  if (target < 4 || target > mesh.num_vertices())
+    throw InputError("decimate: target_vertices " + std::to_string(target) + " is outside 4.." +
+                     std::to_string(mesh.num_vertices()));
+
+  OMesh om = to_openmesh(mesh);
+  om.request_vertex_status();
+  om.request_edge_status();
+  om.request_face_status();
+  om.request_face_normals();
+  om.update_face_normals();
+
+  using Decimater = OpenMesh::Decimater::DecimaterT<OMesh>;
+  DecimateResult res;
+  double max_dev = options.max_normal_deviation_deg, max_aspect = options.max_aspect_ratio;
+  const int tol = static_cast<int>(std::floor(options.tolerance_fraction * target));
+  for (int attempt = 0; attempt < 6; ++attempt) {
+    Decimater dec(om);
+    OpenMesh::Decimater::ModQuadricT<OMesh>::Handle quadric;
+    OpenMesh::Decimater::ModNormalFlippingT<OMesh>::Handle flip;
+    OpenMesh::Decimater::ModAspectRatioT<OMesh>::Handle aspect;
+    dec.add(quadric);
+    dec.add(flip);
+    dec.add(aspect);
+    dec.module(quadric).unset_max_err();  // the target count, not an error bound, stops it
+    dec.module(flip).set_max_normal_deviation(max_dev);
+    dec.module(aspect).set_aspect_ratio(static_cast<float>(max_aspect));
+    dec.module(aspect).set_binary(true);
+    if (!dec.initialize()) throw InputError("decimate: OpenMesh's Decimater could not be initialised");
+    res.collapses += static_cast<int>(dec.decimate_to(static_cast<size_t>(target)));
+    om.garbage_collection();
+    if (static_cast<int>(om.n_vertices()) <= target + tol) break;
+    // Blocked by the guards: relax them and go on from where it stopped.
+    ++res.guard_relaxations;
+    max_dev = std::min(170.0, 1.5 * max_dev);
+    max_aspect *= 2.0;
+  }
+
+  res.mesh = from_openmesh(om);
+  res.topology = analyse_topology(res.mesh);
+  const int got = res.mesh.num_vertices();
+  if (std::abs(got - target) > tol)
+    throw InputError("decimate: reached " + std::to_string(got) + " vertices, not within " +
+                     std::to_string(tol) + " of the target " + std::to_string(target));
+  if (!res.topology.accepted || res.topology.genus != 0)
+    throw InputError("decimate: the decimated mesh is not closed, manifold and genus 0");
+  orient_outward(res.mesh);
+  res.topology = analyse_topology(res.mesh);
+  return res;
+}
+
+}  // namespace sm
