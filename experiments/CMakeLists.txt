@@ -5,12 +5,22 @@ find_package(benchmark CONFIG REQUIRED)
 add_executable(bench_kernels bench_kernels.cpp)
 target_link_libraries(bench_kernels PRIVATE sm_param benchmark::benchmark_main)
 
+# Shared by the experiment programs: generated meshes by spec, the scaling fit.
+add_library(sm_experiment_common experiment_common.cpp)
+target_include_directories(sm_experiment_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(sm_experiment_common PUBLIC sm_mesh)
+
 add_executable(sm_time_param time_param.cpp)
-target_link_libraries(sm_time_param PRIVATE sm_pipeline)
+target_link_libraries(sm_time_param PRIVATE sm_pipeline sm_experiment_common)
 
 # Native barrier-Newton back-end against Ipopt from the same start (results/newton/).
 add_executable(bench_newton bench_newton.cpp)
 target_link_libraries(bench_newton PRIVATE sm_pipeline)
+
+# The experiments runner: declared matrices (experiments/tables/*.json) of meshes x inits x back-ends.
+add_executable(sm_experiment experiment.cpp)
+target_link_libraries(sm_experiment PRIVATE sm_pipeline sm_experiment_common)
+target_compile_definitions(sm_experiment PRIVATE SM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 # Morph renderer throughput through OSMesa (results/bench_render.json).
 add_executable(bench_render bench_render.cpp)
@@ -20,8 +30,3 @@ target_compile_definitions(bench_render PRIVATE SM_GIT_REV="${SPHEREMORPH_GIT_RE
 # Overlay of two spherical maps + projection (results/bench_overlay.json).
 add_executable(bench_overlay bench_overlay.cpp)
 target_link_libraries(bench_overlay PRIVATE sm_overlay sm_param benchmark::benchmark_main)
-
-# The experiments runner: declared matrices (experiments/tables/*.json) of meshes x inits x back-ends.
-add_executable(sm_experiment experiment.cpp)
-target_link_libraries(sm_experiment PRIVATE sm_pipeline)
-target_compile_definitions(sm_experiment PRIVATE SM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -63,6 +63,7 @@
 
 #include "decimate.hpp"
 #include "errors.hpp"
+#include "experiment_common.hpp"
 #include "pipeline.hpp"
 #include "shapes.hpp"
 
@@ -114,7 +115,7 @@ struct MeshDecl {
   std::string model;        ///< display name
   std::string key;          ///< file-name-safe id
   json paper = json::object();
-  bool generated() const { return file.rfind("gen:", 0) == 0; }
+  bool generated() const { return is_generated_spec(file); }
   std::string spec() const { return target_vertices > 0 ? file + "@" + std::to_string(target_vertices) : file; }
 };
 
@@ -366,16 +367,11 @@ PreparedMesh prepare_mesh(const Declaration& d, const MeshDecl& md) {
   PreparedMesh pm;
   const auto t0 = Clock::now();
   if (md.generated()) {
-    // gen:icosphere:L / gen:bumpy:L (amplitude 0.3, seed 7: the same shapes as sm_time_param's)
-    const auto colon = md.file.find(':', 4);
-    const std::string kind = colon == std::string::npos ? "" : md.file.substr(4, colon - 4);
-    const std::string ls = colon == std::string::npos ? "" : md.file.substr(colon + 1);
-    int level = -1;
-    if (!ls.empty() && ls.size() < 3 && std::all_of(ls.begin(), ls.end(), ::isdigit)) level = std::stoi(ls);
-    if (level < 0 || level > 8 || (kind != "icosphere" && kind != "bumpy"))
-      throw DeclarationError(d.path + ": mesh " + md.file + ": expected gen:icosphere:L or gen:bumpy:L, L in 0..8");
-    pm.lm.mesh = kind == "icosphere" ? shapes::icosphere(level) : shapes::bumpy_sphere(level, 0.3, 7u);
-    check_mesh_or_throw(pm.lm.mesh, md.file, &pm.lm.topology, &pm.lm.reoriented_faces);
+    try {
+      pm.lm = generate_mesh(md.file);
+    } catch (const InputError& e) {
+      throw DeclarationError(d.path + ": mesh " + e.what());
+    }
   } else {
     const fs::path p = d.data_dir / md.file;
     if (!fs::exists(p)) throw DeclarationError(d.path + ": mesh " + md.file + " not found in " + d.data_dir.string());
@@ -624,29 +620,6 @@ Row to_row(const json& r) {
 
 std::string num(double v, const char* f = "%.4g") { return std::isfinite(v) ? fmt(f, v) : ""; }
 
-struct Fit {
-  double slope = NAN, intercept = NAN, r2 = NAN;
-  int n = 0;
-};
-Fit fit_line(const std::vector<double>& x, const std::vector<double>& y) {
-  Fit f;
-  f.n = static_cast<int>(x.size());
-  if (f.n < 2) return f;
-  double mx = 0, my = 0;
-  for (int i = 0; i < f.n; ++i) mx += x[i], my += y[i];
-  mx /= f.n, my /= f.n;
-  double sxx = 0, sxy = 0, syy = 0;
-  for (int i = 0; i < f.n; ++i) {
-    sxx += (x[i] - mx) * (x[i] - mx);
-    sxy += (x[i] - mx) * (y[i] - my);
-    syy += (y[i] - my) * (y[i] - my);
-  }
-  if (sxx <= 0) return f;
-  f.slope = sxy / sxx;
-  f.intercept = my - f.slope * mx;
-  f.r2 = syy > 0 ? (sxy * sxy) / (sxx * syy) : 1.0;
-  return f;
-}
 
 /// Median-time row of a group of repeats.
 const Row* median_row(std::vector<const Row*> g) {
@@ -882,7 +855,7 @@ int merge(int argc, char** argv) {
             vmin = std::min(vmin, r->V), vmax = std::max(vmax, r->V);
           }
           if (lv.empty() && out.empty()) continue;
-          const Fit ft = fit_line(lv, lt), fi = s == "none" ? Fit{} : fit_line(lv, li);  // none: no iterations
+          const LineFit ft = fit_line(lv, lt), fi = s == "none" ? LineFit{} : fit_line(lv, li);  // none: no iterations
           std::string left;
           for (const auto& x : out) left += (left.empty() ? "" : ", ") + x;
           o << "| " << s << " | " << i << " | " << c << " | " << ft.n << " | "

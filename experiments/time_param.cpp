@@ -36,6 +36,7 @@
 #include <vector>
 
 #include "errors.hpp"
+#include "experiment_common.hpp"
 #include "pipeline.hpp"
 #include "shapes.hpp"
 
@@ -131,28 +132,6 @@ Args parse_args(int argc, char** argv) {
   return a;
 }
 
-/// Reads a mesh file, or generates gen:icosphere:L / gen:bumpy:L, and checks it like a file.
-LoadedMesh load_mesh(const std::string& spec) {
-  if (spec.rfind("gen:", 0) != 0) return load_and_check_mesh(spec);
-  const auto colon = spec.find(':', 4);
-  if (colon == std::string::npos) throw InputError(spec + ": expected gen:icosphere:L or gen:bumpy:L");
-  const std::string kind = spec.substr(4, colon - 4), level_s = spec.substr(colon + 1);
-  int level = -1;
-  try {
-    size_t pos = 0;
-    level = std::stoi(level_s, &pos);
-    if (pos != level_s.size()) level = -1;
-  } catch (const std::exception&) {
-    level = -1;
-  }
-  if (level < 0 || level > 8) throw InputError(spec + ": level must be an integer in 0..8");
-  LoadedMesh lm;
-  if (kind == "icosphere") lm.mesh = shapes::icosphere(level);
-  else if (kind == "bumpy") lm.mesh = shapes::bumpy_sphere(level, 0.3, 7u);
-  else throw InputError(spec + ": unknown generator '" + kind + "' (icosphere, bumpy)");
-  check_mesh_or_throw(lm.mesh, spec, &lm.topology, &lm.reoriented_faces);
-  return lm;
-}
 
 std::string display_name(const std::string& spec) {
   if (spec.rfind("gen:", 0) == 0) return spec;
@@ -229,30 +208,6 @@ std::vector<MeshSummary> summarise(const nlohmann::json& records) {
   return table;
 }
 
-/// Least squares y = a + b x; returns (b, a, r^2).
-struct Fit {
-  double slope = NAN, intercept = NAN, r2 = NAN;
-  int n = 0;
-};
-Fit fit_line(const std::vector<double>& x, const std::vector<double>& y) {
-  Fit f;
-  f.n = static_cast<int>(x.size());
-  if (f.n < 2) return f;
-  double mx = 0, my = 0;
-  for (int i = 0; i < f.n; ++i) mx += x[i], my += y[i];
-  mx /= f.n, my /= f.n;
-  double sxx = 0, sxy = 0, syy = 0;
-  for (int i = 0; i < f.n; ++i) {
-    sxx += (x[i] - mx) * (x[i] - mx);
-    sxy += (x[i] - mx) * (y[i] - my);
-    syy += (y[i] - my) * (y[i] - my);
-  }
-  if (sxx <= 0) return f;
-  f.slope = sxy / sxx;
-  f.intercept = my - f.slope * mx;
-  f.r2 = syy > 0 ? (sxy * sxy) / (sxx * syy) : 1.0;
-  return f;
-}
 
 std::string fmt(const char* format, double v) {
   char buf[64];
@@ -285,7 +240,7 @@ void print_fit(const std::vector<MeshSummary>& table) {
     li.push_back(std::log(static_cast<double>(m.median_iterations)));
     ltpi.push_back(std::log(m.t_solve / m.median_iterations));
   }
-  const Fit ft = fit_line(lv, lt), fi = fit_line(lv, li), fp = fit_line(lv, ltpi);
+  const LineFit ft = fit_line(lv, lt), fi = fit_line(lv, li), fp = fit_line(lv, ltpi);
   std::cout << "\nLog-log least-squares fit against |V| over " << ft.n << " converged mesh(es)";
   if (!left_out.empty()) {
     std::cout << "; left out (not converged, times censored):";
@@ -389,7 +344,7 @@ int main(int argc, char** argv) {
     double t_load = 0;
     try {
       const auto t0 = Clock::now();
-      lm = load_mesh(spec);
+      lm = load_mesh_spec(spec);
       t_load = seconds_since(t0);
     } catch (const std::exception& e) {
       std::cerr << "sm_time_param: " << e.what() << "\n";

@@ -1,0 +1,30 @@
+#pragma once
+// What the experiment programs (sm_time_param, sm_experiment) share: generated test meshes named by
+// a spec string, and the least-squares fit behind the scaling exponents.
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "topology.hpp"
+
+namespace sm {
+
+/// True for "gen:KIND:L" specs.
+bool is_generated_spec(const std::string& spec);
+
+/// gen:icosphere:L (icosphere of level L) or gen:bumpy:L (bumpy sphere of level L, amplitude 0.3,
+/// seed 7), L in 0..8, checked like a file. Throws InputError naming the spec for a bad one.
+LoadedMesh generate_mesh(const std::string& spec);
+
+/// A file path is read and checked (load_and_check_mesh); a gen: spec is generated.
+LoadedMesh load_mesh_spec(const std::string& spec);
+
+/// Least squares y = intercept + slope x (on log-log data: the exponent of a power law).
+struct LineFit {
+  double slope = NAN, intercept = NAN, r2 = NAN;  ///< NaN when !ok
+  int n = 0;            ///< points used
+  bool ok = false;      ///< n >= 2 and the x values are not all equal
+};
+LineFit fit_line(const std::vector<double>& x, const std::vector<double>& y);
+
+}  // namespace sm
