@@ -52,6 +52,28 @@ InitResult barycentric_init(const TriMesh& mesh, const Points& target, const Ini
 InitResult laplace_init(const TriMesh& mesh, const Points& target, const InitOptions& options = {});
 InitResult tutte_init(const TriMesh& mesh, const Points& target, const InitOptions& options = {});
 
+/// Options of unfold_locally().
+struct LocalUnfoldOptions {
+  int max_rounds = 200;          ///< rounds of shrinking the blend weights before giving up
+  double shrink = 0.5;           ///< a vertex of a face below the bound has its weight multiplied by this
+  double ramp = 0.25;            ///< weights may grow by at most this per ring away from a shrunk vertex
+  double min_det_fraction = 1e-3;///< bound on det, as a fraction of the mean face's det 8 pi/|F|
+                                 ///< (per face: lowered to half its det at the start when that is below)
+};
+
+/// Pulls a valid map towards the target wherever that keeps it valid: every vertex becomes
+/// normalize((1 - w_i) start_i + w_i target_i) with blend weights w_i in [0, 1], at first all 1
+/// (the target itself, eq. 7); the weights of the vertices of faces whose det is below the bound
+/// (folded or too thin) are shrunk, with a ramp of ring width 1/ramp around them, until no face
+/// is below the bound and the exact certificate holds. Where the target is already a valid map
+/// locally it is kept unchanged, so that the result starts much nearer the optimum of eq. 8 than
+/// a globally smoothed map. w = 0 everywhere is the start itself, so the result is valid whenever
+/// the start is (certified; if the rounds run out, the start is returned). iterations = rounds;
+/// method = the start's method is not known here, so Laplace is reported and message says what
+/// was done. Throws std::invalid_argument on mismatched sizes.
+InitResult unfold_locally(const TriMesh& mesh, const Points& target, const Points& start,
+                          const LocalUnfoldOptions& options = {});
+
 /// Best rotation R (det R = +1) minimising sum |R x_i - t_i|^2, applied to X in place.
 void rotate_onto(Points& X, const Points& target);
 

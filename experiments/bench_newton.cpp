@@ -1,10 +1,13 @@
 // bench_newton: the native barrier-Newton back-end measured side by side with other back-ends
 // (default: Ipopt) from the same start, in one process, on the same machine.
 //
-//   bench_newton [--solvers newton,ipopt] [--init auto] [--time-limit S] [--ipopt-time-limit S]
+//   bench_newton [--solvers newton,ipopt] [--init auto] [--local-unfold] [--time-limit S] [--ipopt-time-limit S]
 //                [--opt KEY=VALUE]... [--ipopt-opt KEY=VALUE]... [--repeats N] [--out FILE.json] MESH...
 //
-// MESH: a mesh file, or gen:icosphere:L / gen:bumpy:L (as sm_time_param). For every mesh the
+// --local-unfold: the start is unfold_locally(init's map) (core/init_maps.hpp): v^0 kept wherever it
+// is locally valid.
+// MESH: a mesh file, or gen:icosphere:L / gen:bumpy:L (as sm_time_param), or gen:tube:S (a bent
+// tube with S sides and 3 S rings, the same shape at every S: a scaling series whose v^0 folds). For every mesh the
 // initial map is computed once and every back-end starts from it. One JSON record per (mesh,
 // back-end, repeat) is written to --out (after every run, so a long batch keeps what it
 // finished): iterations, solve time, objective, status, end state, certificate, the peak
@@ -62,12 +65,15 @@ void reset_peak_rss() {
 LoadedMesh load_mesh(const std::string& spec) {
   if (spec.rfind("gen:", 0) != 0) return load_and_check_mesh(spec);
   const auto colon = spec.find(':', 4);
-  if (colon == std::string::npos) throw InputError(spec + ": expected gen:icosphere:L or gen:bumpy:L");
+  if (colon == std::string::npos) throw InputError(spec + ": expected gen:icosphere:L, gen:bumpy:L or gen:tube:S");
   const std::string kind = spec.substr(4, colon - 4);
   const int level = std::stoi(spec.substr(colon + 1));
   LoadedMesh lm;
   if (kind == "icosphere") lm.mesh = shapes::icosphere(level);
   else if (kind == "bumpy") lm.mesh = shapes::bumpy_sphere(level, 0.3, 7u);
+  // the same bent tube (length 8, radius 0.5, bend 3 rad: eq. 7 folds it) at every resolution:
+  // `level` sides, 3 x level rings, about 3 level^2 vertices
+  else if (kind == "tube") lm.mesh = shapes::bent_tube(3 * level, level, 8.0, 0.5, 3.0);
   else throw InputError(spec + ": unknown generator");
   check_mesh_or_throw(lm.mesh, spec, &lm.topology, &lm.reoriented_faces);
   return lm;
@@ -95,6 +101,7 @@ int main(int argc, char** argv) {
   std::string init = "auto", out;
   double time_limit = 0, ipopt_time_limit = -1;
   int repeats = 1;
+  bool local_unfold = false;
   std::vector<std::pair<std::string, std::string>> nopt, iopt;
   try {
     for (int i = 1; i < argc; ++i) {
@@ -105,6 +112,7 @@ int main(int argc, char** argv) {
       };
       if (a == "--solvers") solvers = split(val(), ',');
       else if (a == "--init") init = val();
+      else if (a == "--local-unfold") local_unfold = true;
       else if (a == "--time-limit") time_limit = std::stod(val());
       else if (a == "--ipopt-time-limit") ipopt_time_limit = std::stod(val());
       else if (a == "--opt") nopt.push_back(key_value(val()));
@@ -137,6 +145,12 @@ int main(int argc, char** argv) {
     SphereProblem problem(mesh.F, target, kDefaultEpsFraction);
     const auto ti = Clock::now();
     InitResult start = initial_map(mesh, target, parse_init_method(init));
+    std::string unfold_message;
+    if (local_unfold && start.success) {
+      InitResult lu = unfold_locally(mesh, target, start.X);
+      unfold_message = lu.message;
+      if (lu.success) start.X = lu.X;
+    }
     const double t_init = since(ti);
     const std::string name = spec.rfind("gen:", 0) == 0 ? spec : std::filesystem::path(spec).stem().string();
     if (!start.success) {
@@ -174,6 +188,7 @@ int main(int argc, char** argv) {
         j["faces"] = mesh.num_faces();
         j["init"] = to_string(start.method);
         j["time_init_s"] = t_init;
+        j["local_unfold"] = local_unfold ? unfold_message : "off";
         j["start_objective"] = s.initial_objective;
         j["solver"] = solver;
         j["repeat"] = r;

@@ -236,4 +236,65 @@ TEST(InitMaps, LargeMeshValid) {
   }
 }
 
+// unfold_locally: where eq. 7 is valid it is returned unchanged; where it folds, the result is
+// valid and every vertex is at least as near its target as in the start (the blend of start and
+// target lies on the arc between them), so the objective of eq. 8 does not grow.
+double objective_of(const Points& X, const Points& tg) {
+  double f = 0;
+  for (Eigen::Index i = 0; i < X.rows(); ++i) f += 1 - X.row(i).dot(tg.row(i).normalized());
+  return f;
+}
+
+TEST(InitMaps, UnfoldLocallyKeepsAValidTarget) {
+  const TriMesh m = shapes::bumpy_sphere(3, 0.3, 7u);
+  const Points tg = target_of(m);
+  ASSERT_TRUE(certify_sphere_map(m.F, tg).valid);
+  const InitResult t = tutte_init(m, tg);
+  ASSERT_TRUE(t.success) << t.message;
+  const InitResult r = unfold_locally(m, tg, t.X);
+  expect_valid(r, m, "unfold_locally on the bumpy sphere");
+  for (Eigen::Index i = 0; i < tg.rows(); ++i) EXPECT_NEAR((r.X.row(i) - tg.row(i).normalized()).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(objective_of(r.X, tg), 0.0, 1e-9);
+}
+
+TEST(InitMaps, UnfoldLocallyRepairsOnlyTheFoldsAndNeverMovesAway) {
+  const TriMesh m = strongly_bent_tube();
+  const Points tg = target_of(m);
+  ASSERT_FALSE(certify_sphere_map(m.F, tg).valid);
+  const InitResult t = tutte_init(m, tg);
+  ASSERT_TRUE(t.success) << t.message;
+  const InitResult r = unfold_locally(m, tg, t.X);
+  expect_valid(r, m, "unfold_locally on the strongly bent tube");
+  EXPECT_NE(r.message.find("unfolded locally"), std::string::npos) << r.message;
+  for (Eigen::Index i = 0; i < tg.rows(); ++i)
+    EXPECT_GE(r.X.row(i).dot(tg.row(i).normalized()), t.X.row(i).dot(tg.row(i).normalized()) - 1e-12) << i;
+  EXPECT_LT(objective_of(r.X, tg), 0.9 * objective_of(t.X, tg));  // 97 vs 133 when written
+  // some vertices stay exactly at the target (the unfolded part of eq. 7)
+  int at_target = 0;
+  for (Eigen::Index i = 0; i < tg.rows(); ++i) at_target += (r.X.row(i) - tg.row(i).normalized()).norm() < 1e-12;
+  EXPECT_GT(at_target, 0);
+  // every det at least the bound (the default eps of 1e-3 of the mean face, or half the start's)
+  const double mean_det = 8 * M_PI / m.num_faces();
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+    auto d = [&](const Points& X) {
+      return Eigen::Vector3d(X.row(m.F(f, 0))).dot(Eigen::Vector3d(X.row(m.F(f, 1))).cross(Eigen::Vector3d(X.row(m.F(f, 2)))));
+    };
+    EXPECT_GT(d(r.X), std::min(1e-3 * mean_det, 0.5 * d(t.X)) * (1 - 1e-9)) << f;
+  }
+}
+
+TEST(InitMaps, UnfoldLocallyGivesUpToTheStart) {
+  const TriMesh m = strongly_bent_tube();
+  const Points tg = target_of(m);
+  const InitResult t = tutte_init(m, tg);
+  ASSERT_TRUE(t.success) << t.message;
+  LocalUnfoldOptions o;
+  o.max_rounds = 1;  // one round cannot unfold this tube
+  const InitResult r = unfold_locally(m, tg, t.X, o);
+  expect_valid(r, m, "unfold_locally with one round");
+  EXPECT_NE(r.message.find("gave up"), std::string::npos) << r.message;
+  EXPECT_LT((r.X - t.X).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_THROW(unfold_locally(m, tg, Points(3, 3)), std::invalid_argument);
+}
+
 }  // namespace

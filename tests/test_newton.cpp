@@ -394,4 +394,104 @@ TEST(Newton, TimeLimitIsReported) {
   EXPECT_TRUE(s.certificate.valid);
 }
 
+// Number after "key " in the message, as a double (NaN when absent).
+double message_value(const std::string& msg, const std::string& key) {
+  const auto at = msg.find(key + " ");
+  return at == std::string::npos ? std::nan("") : std::atof(msg.c_str() + at + key.size() + 1);
+}
+
+// KKT residual of the end point (the back-end stops only when it is <= kkt_tol x tolerance x
+// max(1, largest objective or barrier force)): the tangential gradient of the Lagrangian
+//   grad f - sum_f lambda_f grad(s det_f),  lambda_f = mu / (s det_f - eps)  (the barrier's multipliers)
+// i.e. the Riemannian gradient of f + mu B at the final mu; with the complementarity lambda_f c_f = mu
+// and m mu <= tol (1 + |f|) this makes the end point an approximate KKT point of eq. 8-10.
+double kkt_residual(const SphereProblem& p, const Points& X, double mu, double* scale_out = nullptr) {
+  newton::BarrierModel model(p);
+  const int n = p.num_vertices();
+  std::vector<double> E(6 * n), gf(2 * n), gb(2 * n), hf(n), hb(model.nnz());
+  newton::tangent_bases(X.data(), n, E.data());
+  model.derivatives(X.data(), E.data(), p.eps_fraction(), false, gf.data(), gb.data(), hf.data(), hb.data());
+  double r = 0, scale = 1;
+  for (int k = 0; k < 2 * n; ++k) {
+    r = std::max(r, std::abs(gf[k] + mu * gb[k]));
+    scale = std::max({scale, std::abs(gf[k]), std::abs(mu * gb[k])});
+  }
+  if (scale_out) *scale_out = scale;
+  return r;
+}
+
+TEST(Newton, FinalKktResidualIsSmall) {
+  const ActiveCase c = active_case();
+  SphereProblem p(c.mesh.F, c.target, 0.75);
+  for (const char* dual : {"on", "off"}) {
+    SCOPED_TRACE(dual);
+    SolverOptions o;
+    o.backend_options = {{"dual", dual}};
+    if (std::string(dual) == "off") o.backend_options.emplace_back("centering_tol", "0.1");  // the previous default
+    const SolverSummary s = create_backend("newton")->solve(p, c.start, o);
+    ASSERT_EQ(s.status, SolveStatus::Converged) << s.message;
+    ASSERT_EQ(s.end_state, EndState::FinalIterate);
+    const double mu = message_value(s.message, "final mu");
+    ASSERT_TRUE(mu > 0) << s.message;
+    EXPECT_LE(p.num_faces() * mu, o.tolerance * (1 + std::abs(s.final_objective)));
+    // scale: the objective's gradient at the start (O(1) per vertex far from the optimum)
+    double scale = 0;
+    const double r = kkt_residual(p, s.X, mu, &scale), r0 = kkt_residual(p, c.start, 0);
+    EXPECT_LT(scale, 10);  // forces O(1) here, so the bound below is close to absolute
+    std::printf("  dual %s: KKT residual %.3e (objective gradient at the start %.3e), %d steps\n", dual, r, r0,
+                s.iterations);
+    EXPECT_NE(s.message.find("KKT residual"), std::string::npos) << s.message;
+    EXPECT_LE(r, o.tolerance * scale) << "residual " << r << ", objective gradient at the start " << r0 << "; " << s.message;
+  }
+}
+
+// The primal-dual Hessian (multiplier estimates z_f in place of mu / c_f, dual = on, the default)
+// changes the steps, not the problem: the same optimum as the primal barrier Hessian.
+TEST(Newton, PrimalDualAndPrimalBarrierReachTheSameOptimum) {
+  const ActiveCase c = active_case();
+  SphereProblem p(c.mesh.F, c.target, 0.75);
+  auto b = create_backend("newton");
+  SolverOptions on, off;
+  off.backend_options = {{"dual", "off"}, {"centering_tol", "0.1"}};  // the previous default
+  const SolverSummary sd = b->solve(p, c.start, on);
+  const SolverSummary sp = b->solve(p, c.start, off);
+  ASSERT_EQ(sd.status, SolveStatus::Converged) << sd.message;
+  ASSERT_EQ(sp.status, SolveStatus::Converged) << sp.message;
+  EXPECT_NE(sd.message.find("primal-dual Hessian"), std::string::npos) << sd.message;
+  EXPECT_EQ(sp.message.find("primal-dual Hessian"), std::string::npos) << sp.message;
+  EXPECT_TRUE(sd.certificate.valid);
+  EXPECT_NEAR(sd.final_objective, sp.final_objective, 1e-6 * std::abs(sp.final_objective));
+  EXPECT_GE(min_scaled_det(p, sd.X), p.eps_fraction() * (1 - 1e-9));
+}
+
+// projected_max_steps bounds the PSD-projected phase; extrapolate and correction_increase change
+// the steps only: every variant reaches the same optimum with a valid map.
+TEST(Newton, StepOptionsKeepTheOptimum) {
+  const ActiveCase c = active_case();
+  SphereProblem p(c.mesh.F, c.target, 0.75);
+  auto b = create_backend("newton");
+  const SolverSummary s0 = b->solve(p, c.start, SolverOptions{});
+  ASSERT_EQ(s0.status, SolveStatus::Converged) << s0.message;
+  const std::vector<std::pair<std::string, std::string>> variants = {
+      {"projected_max_steps", "1"}, {"extrapolate", "8"}, {"correction_increase", "2"}, {"dual_kappa", "1e10"}};
+  for (const auto& kv : variants) {
+    SCOPED_TRACE(kv.first);
+    SolverOptions o;
+    o.backend_options = {kv};
+    const SolverSummary s = b->solve(p, c.start, o);
+    ASSERT_EQ(s.status, SolveStatus::Converged) << s.message;
+    EXPECT_TRUE(s.certificate.valid);
+    EXPECT_NEAR(s.final_objective, s0.final_objective, 1e-6 * std::abs(s0.final_objective));
+    if (kv.first == "projected_max_steps") {
+      EXPECT_LE(message_count(s.message, "projected"), 1) << s.message;
+    }
+  }
+  SolverOptions bad;
+  for (const auto& kv : std::vector<std::pair<std::string, std::string>>{
+           {"dual", "maybe"}, {"dual_kappa", "0.5"}, {"extrapolate", "0.5"}, {"projection", "x"}}) {
+    bad.backend_options = {kv};
+    EXPECT_THROW(b->solve(p, c.start, bad), std::invalid_argument) << kv.first;
+  }
+}
+
 }  // namespace

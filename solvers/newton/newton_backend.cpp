@@ -15,7 +15,8 @@
 //       PSD cone (Eigen::SelfAdjointEigenSolver) and the objective part (v_i . v0_i) I_2 clamped
 //       at 0: robust far from the solution, where the barrier's det Hessians are strongly
 //       indefinite;
-//     * afterwards (hessian = capped): the exact Hessian, except that a face much nearer its bound
+//     * afterwards, with dual = on (the default): the primal-dual Hessian (below);
+//     * afterwards, with dual = off (hessian = capped): the exact Hessian, except that a face much nearer its bound
 //       than the central path puts it (mu / slack > curvature_cap x its multiplier mu / slack at
 //       the last centred point) has the negative part of its curvature weighted by that cap;
 //       made positive definite by an inertia correction delta * sigma * I as in Ipopt (sigma = the
@@ -26,7 +27,27 @@
 //    The exact Hessian alone converges quadratically at the end, the projected one only
 //    linearly; the per-face projection keeps the negative curvature of distant faces from
 //    forcing a global shift early on.
-//  - Predictor: the first step after a decrease of mu uses the barrier Hessian of the previous
+//    The projected phase also ends after projected_max_steps steps (it converges only linearly: on
+//    cow-2904 it took 124 steps before the switch rule fired).
+//  - Primal-dual Hessian (dual = on). Profiling the iteration count (bunny-1839: 151 steps) showed
+//    that most steps were taken with a large inertia correction (delta up to 500 sigma, decaying
+//    /3 per step over ~15 steps, again and again): the primal barrier Hessian weights face f's
+//    curvature by mu / c_f and mu / c_f^2, which after a decrease of mu, or off the central path,
+//    are poor estimates of the multipliers (a face whose slack must shrink 10x carries a 10x too
+//    small weight, a face far too near its bound a huge one). As in Ipopt the multipliers are
+//    separate variables z_f: the Newton step of the perturbed KKT system
+//       grad f - sum z_f grad c_f = 0,   z_f c_f = mu
+//    with dz eliminated is  [Hf + sum_f (z_f K_f + z_f / c_f G_f G_f^T)] p = -grad Phi_mu  (the
+//    same right-hand side: p is a descent direction of Phi_mu whenever the matrix is positive
+//    definite, so the line search on Phi_mu is unchanged), and after the primal step t p:
+//       dz_f = mu / c_f - z_f - (z_f / c_f) t G_f . p,  z <- z + a_z dz  (a_z: fraction to the
+//    boundary dual_tau), then z_f is clamped to [1 / dual_kappa, dual_kappa] x mu / c_f (Ipopt's
+//    kappa_Sigma safeguard, here 10 by default). z starts at mu / c. The curvature cap and the
+//    predictor are not used (z carries the previous level's multipliers into the new one, which
+//    is what the predictor did). Measured with the other new defaults (centering_tol 1,
+//    projected_max_steps 40, kkt_tol 1): bunny-1839 151 -> 87 steps, spot-2930 86 -> 52,
+//    frog-9555 146 -> 95, cow-2904 716 -> 201 (results/newton/README.md).
+//  - Predictor (dual = off): the first step after a decrease of mu uses the barrier Hessian of the previous
 //    mu with the gradient of the new one (the tangent of the central path: a face on its bound
 //    shrinks its slack by mu_new / mu_old instead of overshooting into the bound).
 //  - Linear algebra: the 2|V| x 2|V| matrix (lower triangle, fixed pattern, symbolic analysis
@@ -45,6 +66,12 @@
 //    the step is the Newton step to pcg_tol: the iterates are those of the full factorization.
 //    Falls back to the full factorization when |S| > reduced_max_fraction |V| (at the first mu
 //    levels), on a non-positive curvature d^T H d in CG, or when CG does not converge.
+//    reduced_projected = on (default): the same for the PSD-projected steps of the first phase,
+//    which were full factorizations (frog-9555: 13 of them, ~1 s of 3 s); measured frog 2.19 /
+//    2.12 s -> 1.75 / 1.67 s, bunny-1839 0.44 -> 0.39 s, the same iterates.
+//  - Extrapolation (extrapolate > 1, default off): after an accepted full step t is doubled while
+//    Phi_mu falls, up to extrapolate (and the feasible bound). Tried against the slow shifted
+//    steps; it added steps (bunny 151 -> 191), so it is off.
 //  - Line search that never leaves the feasible set: along v_i + t p_i (straight tangent steps)
 //    det of a face is a cubic in t; t_max = min over faces of its first root of s det(t) = eps_w
 //    (normalisation divides det by >= 1, so t_max bounds the feasible step from above and keeps
@@ -64,8 +91,15 @@
 //    faces up. The summary's message says what happened; if eps_w has not reached eps_fraction
 //    at the end the status is Acceptable (the map is valid, but not every det >= eps).
 //
-// Stopping rule. Converged when, with eps_w = eps_fraction, the iterate is centred for mu and
+// Stopping rule. Converged when, with eps_w = eps_fraction, the iterate is centred for mu,
 //      m * mu <= tolerance * (1 + |f|)        (m = number of faces, tolerance = SolverOptions::tolerance)
+// and (kkt_tol > 0) the KKT residual after the final step, max_k |grad Phi_mu|_k (the tangential
+// gradient of the Lagrangian with the barrier multipliers mu / c_f), is <= kkt_tol * tolerance *
+// max(1, the largest objective or barrier force component), or the Newton decrement is at
+// rounding level and an extra step did not halve the residual (then it lies in directions of
+// huge barrier curvature, where the rounding of the slacks limits it). Otherwise up to kkt_max_steps more
+// Newton steps at the final mu; if they do not reach it the status is Acceptable
+// (newton_kkt_residual_above_tol). The residual is in the message.
 // m * mu is the duality gap of the barrier problem's central point (lambda_f = mu / (s det_f -
 // eps) are the multipliers of the orientation rows, each with complementarity lambda_f * slack_f
 // = mu): for a convex problem it bounds f - f*, here it bounds the complementarity of the
@@ -157,14 +191,18 @@ class CholmodSolver : public LinearSolver {
 #endif
 
 struct Options {
-  std::string linear_solver, hessian, ordering;
-  double curvature_cap = 10, max_correction = 1e10, correction_decay = 3, projected_switch = 0.5;
+  std::string linear_solver, hessian, ordering, projection;
+  double curvature_cap = 10, max_correction = 1e10, correction_decay = 3, correction_increase = 8, projected_switch = 0.5;
+  double extrapolate = 1;
+  bool dual = true, dual_projected = false, reduced_projected = true;
+  double dual_kappa = 10, dual_tau = 0.99;
   bool mu_auto = true;
-  double mu_init = 0, mu_init_factor = 1, mu_factor = 0.1, mu_power = 1, centering_tol = 0.1;
+  double mu_init = 0, mu_init_factor = 1, mu_factor = 0.1, mu_power = 1, centering_tol = 1;
   double regularization = 1e-10, armijo = 1e-4, backtrack = 0.5, boundary_fraction = 0.9;
   double eps_start_fraction = 0.5;
   double reduced_tol = 1, reduced_max_fraction = 0.7, pcg_tol = 1e-10;
-  int pcg_max_iter = 100;
+  int pcg_max_iter = 100, projected_max_steps = 40, kkt_max_steps = 20;
+  double kkt_tol = 1;
   int max_backtracks = 60, threads = 0, projected_levels = 1, predictor_steps = 1, eps_mu_boosts = 6;
 };
 
@@ -198,11 +236,15 @@ Options parse_options(const SolverOptions& so, std::vector<std::pair<std::string
       {"hessian", "capped"},        {"curvature_cap", "10"},      {"max_correction", "1e10"},
       {"correction_decay", "3"},    {"regularization", "1e-12"},  {"projected_levels", "1"},   {"projected_switch", "0.5"},
       {"predictor_steps", "1"},     {"mu_init", "auto"},          {"mu_init_factor", "1"},
-      {"mu_factor", "0.1"},         {"mu_power", "1"},            {"centering_tol", "0.1"},
+      {"mu_factor", "0.1"},         {"mu_power", "1"},            {"centering_tol", "1"},
       {"armijo", "0.0001"},         {"backtrack", "0.5"},         {"max_backtracks", "60"},
       {"boundary_fraction", "0.9"}, {"eps_start_fraction", "0.5"}, {"eps_mu_boosts", "6"},
       {"threads", "0"},             {"reduced_tol", "1"},         {"reduced_max_fraction", "0.7"},
       {"pcg_tol", "1e-10"},         {"pcg_max_iter", "100"},
+      {"correction_increase", "8"}, {"extrapolate", "1"},          {"projection", "clamp"},
+      {"dual", "on"},              {"dual_kappa", "10"},         {"dual_tau", "0.99"},
+      {"dual_projected", "off"},      {"projected_max_steps", "40"},
+      {"kkt_tol", "1"},             {"reduced_projected", "on"},             {"kkt_max_steps", "20"},
   };
   for (const auto& [k, v] : so.backend_options) {
     if (!kv.count(k)) throw std::invalid_argument("newton: unknown option '" + k + "'");
@@ -222,9 +264,21 @@ Options parse_options(const SolverOptions& so, std::vector<std::pair<std::string
   o.hessian = kv["hessian"];
   if (o.hessian != "capped" && o.hessian != "exact" && o.hessian != "projected")
     throw std::invalid_argument("newton: invalid value '" + o.hessian + "' for option hessian");
+  if (kv["dual"] != "on" && kv["dual"] != "off")
+    throw std::invalid_argument("newton: invalid value '" + kv["dual"] + "' for option dual");
+  o.dual = kv["dual"] == "on";
+  o.dual_projected = kv["dual_projected"] == "on";
+  o.reduced_projected = kv["reduced_projected"] == "on";
+  o.dual_kappa = parse_double("dual_kappa", kv["dual_kappa"], 1, 1e30, false);
+  o.dual_tau = parse_double("dual_tau", kv["dual_tau"], 0, 1, true);
+  o.projection = kv["projection"];
+  if (o.projection != "clamp" && o.projection != "abs")
+    throw std::invalid_argument("newton: invalid value '" + o.projection + "' for option projection");
   o.curvature_cap = parse_double("curvature_cap", kv["curvature_cap"], 1, 1e30, false);
   o.max_correction = parse_double("max_correction", kv["max_correction"], 0, 1e30, false);
   o.correction_decay = parse_double("correction_decay", kv["correction_decay"], 1, 1e30, false);
+  o.correction_increase = parse_double("correction_increase", kv["correction_increase"], 1, 1e30, true);
+  o.extrapolate = parse_double("extrapolate", kv["extrapolate"], 1, 1e30, false);
   o.projected_switch = parse_double("projected_switch", kv["projected_switch"], 0, 1, false);
   if (kv["mu_init"] == "auto") {
     o.mu_auto = true;
@@ -251,6 +305,9 @@ Options parse_options(const SolverOptions& so, std::vector<std::pair<std::string
   o.reduced_tol = parse_double("reduced_tol", kv["reduced_tol"], 0, 1e30, false);
   o.reduced_max_fraction = parse_double("reduced_max_fraction", kv["reduced_max_fraction"], 0, 1, false);
   o.pcg_tol = parse_double("pcg_tol", kv["pcg_tol"], 0, 1, true);
+  o.projected_max_steps = static_cast<int>(parse_double("projected_max_steps", kv["projected_max_steps"], 0, 1e9, false));
+  o.kkt_tol = parse_double("kkt_tol", kv["kkt_tol"], 0, 1e30, false);
+  o.kkt_max_steps = static_cast<int>(parse_double("kkt_max_steps", kv["kkt_max_steps"], 0, 1e9, false));
   o.pcg_max_iter = static_cast<int>(parse_double("pcg_max_iter", kv["pcg_max_iter"], 1, 100000, false));
   for (const auto& [k, v] : kv) used.emplace_back(k, v);
   return o;
@@ -308,9 +365,13 @@ class NewtonBackend : public Backend {
     const double eps = problem.eps_fraction();
     const double tol = options.tolerance;
 
-    std::vector<double> x(X0.data(), X0.data() + 3 * n), y(3 * n), E(6 * n);
+    std::vector<double> x(X0.data(), X0.data() + 3 * n), y(3 * n), y2(3 * n), E(6 * n);
+    int extrapolations = 0, kkt_extra = 0;
+    bool fresh = false;     // derivatives() already done at the current x
+    double kkt_res = -1, kkt_scale = 1, kkt_prev = 0;
+    bool kkt_ok = false, kkt_stagnated = false;    // max |grad Phi_mu| (the KKT residual) at the last centred point at the final mu
     std::vector<double> gf(2 * n), gb(2 * n), hf(n), hfp(n), hb(model.nnz());
-    std::vector<double> c(m), cap(m);
+    std::vector<double> c(m), cap(m), z(m), dz(m), dc(m);
     Eigen::VectorXd g(2 * n), p(2 * n), r(2 * n), dp(2 * n);
     SpMat H = model.pattern();
 
@@ -368,6 +429,16 @@ class NewtonBackend : public Backend {
       for (int k = 0; k < m; ++k) cap[k] = opt.curvature_cap * mu / c[k];
     };
     set_caps();
+    // Primal-dual multiplier estimates z_f (dual = on): start at mu / c_f; after every step
+    // moved along the linearised complementarity, then kept within [1/kappa, kappa] x mu / c_f.
+    for (int k = 0; k < m; ++k) z[k] = mu / c[k];
+    int z_clamped = 0;
+    auto clamp_z = [&] {
+      for (int k = 0; k < m; ++k) {
+        const double lo = mu / (opt.dual_kappa * c[k]), hi = opt.dual_kappa * mu / c[k];
+        if (z[k] < lo || z[k] > hi) z[k] = std::clamp(z[k], lo, hi), ++z_clamped;
+      }
+    };
     double phi = model.value(x.data(), mu, eps_w);
     ++sum.objective_evaluations, ++sum.constraint_evaluations;
     tracker.offer(x.data());
@@ -432,7 +503,7 @@ class NewtonBackend : public Backend {
         }
         if (delta >= delta_max) break;
         ++refactor;
-        delta = delta <= delta_min ? std::max(1e-4, 100 * delta) : 8 * delta;
+        delta = delta <= delta_min ? std::max(1e-4, 100 * delta) : opt.correction_increase * delta;
         delta = std::min(delta, delta_max);
       }
       if (used >= 0 || max_rel > delta_min) delta_last = used > delta_min ? used : 0;
@@ -538,7 +609,7 @@ class NewtonBackend : public Backend {
         }
         if (delta >= opt.max_correction) break;
         ++refactor;
-        delta = delta <= delta_min ? std::max(1e-4, 100 * delta) : 8 * delta;
+        delta = delta <= delta_min ? std::max(1e-4, 100 * delta) : opt.correction_increase * delta;
         delta = std::min(delta, opt.max_correction);
       }
       if (used < 0) return done(false);
@@ -633,7 +704,10 @@ class NewtonBackend : public Backend {
       if (opt.hessian != "projected" && exact_skip == 0 && (outer >= opt.projected_levels || projected_done)) {
         const auto mode = opt.hessian == "capped" ? newton::HessianMode::Capped : newton::HessianMode::Exact;
         const auto ta = Clock::now();
-        capped_faces += model.assemble(mode, mu_h, cap.data(), hb.data());
+        if (opt.dual)
+          model.assemble(newton::HessianMode::Exact, mu, nullptr, hb.data(), z.data());
+        else
+          capped_faces += model.assemble(mode, mu_h, cap.data(), hb.data());
         t_asm += std::chrono::duration<double>(Clock::now() - ta).count();
         if (opt.reduced_tol > 0 && reduced_step(hf, delta_exact, g, lam2))
           ok = true, ++reduced_steps;
@@ -651,9 +725,14 @@ class NewtonBackend : public Backend {
       if (exact_skip > 0 && !ok) --exact_skip;
       if (!ok) {
         const auto ta = Clock::now();
-        model.assemble(newton::HessianMode::Projected, mu_h, nullptr, hb.data());
+        model.assemble(opt.projection == "abs" ? newton::HessianMode::Absolute : newton::HessianMode::Projected, mu_h,
+                       nullptr, hb.data(), opt.dual && opt.dual_projected ? z.data() : nullptr);
         for (int i = 0; i < n; ++i) hfp[i] = std::max(hf[i], 0.0);
         t_asm += std::chrono::duration<double>(Clock::now() - ta).count();
+        // reduced solve first (reduced_projected), as for the exact Hessian: the projected matrix
+        // is positive semidefinite face by face, so CG meets no negative curvature
+        if (opt.reduced_tol > 0 && opt.reduced_projected && reduced_step(hfp, delta_proj, g, lam2))
+          ok = true, ++reduced_steps;
         // not a descent direction though positive definite: numerically singular; more delta
         for (double floor = 0; !ok && floor <= 1e6; floor = floor == 0 ? 1e-6 : 100 * floor)
           ok = factor(hfp, delta_proj, 1e10, floor) >= 0 && solve_step();
@@ -666,8 +745,9 @@ class NewtonBackend : public Backend {
         status = SolveStatus::Failed;
         break;
       }
-      const bool centred =
-          lam2 / 2 <= opt.centering_tol * mu || lam2 / 2 <= 1e-15 * (1 + std::abs(phi)) || lam2 <= 0;
+      if (opt.dual) model.slack_derivative(p.data(), dc.data());
+      const bool at_rounding = lam2 / 2 <= 1e-15 * (1 + std::abs(phi)) || lam2 <= 0;
+      const bool centred = lam2 / 2 <= opt.centering_tol * mu || at_rounding;
 
       // Feasible line search.
       bool accepted = false;
@@ -675,7 +755,7 @@ class NewtonBackend : public Backend {
       int blocking = -1;
       const auto tl = Clock::now();
       if (lam2 > 0) {
-        tmax = model.max_step(x.data(), E.data(), p.data(), eps_w, 1.0 / opt.boundary_fraction, &blocking);
+        tmax = model.max_step(x.data(), E.data(), p.data(), eps_w, opt.extrapolate / opt.boundary_fraction, &blocking);
         t = std::min(1.0, opt.boundary_fraction * tmax);
         for (int bt = 0; bt < opt.max_backtracks && t > 0; ++bt) {
           newton::retract(x.data(), E.data(), p.data(), t, n, y.data());
@@ -687,11 +767,30 @@ class NewtonBackend : public Backend {
           }
           t *= opt.backtrack;
         }
+        // Extrapolation: a full step that the bounds do not limit may be too short (a shifted
+        // Newton step, delta >> 0, is a scaled gradient step); double t while Phi keeps falling.
+        const double t_hi = std::min(opt.extrapolate, opt.boundary_fraction * tmax);
+        if (accepted && t == 1.0 && t_hi > 1) {
+          for (;;) {
+            const double t2 = std::min(2 * t, t_hi);
+            if (!(t2 > t)) break;
+            newton::retract(x.data(), E.data(), p.data(), t2, n, y2.data());
+            double f2 = 0, m2 = 0;
+            const double phi2 = model.value(y2.data(), mu, eps_w, &f2, &m2);
+            ++sum.objective_evaluations, ++sum.constraint_evaluations, ++extrapolations;
+            if (!(phi2 < phi_new)) break;
+            y.swap(y2), t = t2, phi_new = phi2, f_new = f2, msd_new = m2;
+          }
+        }
       }
       t_ls += std::chrono::duration<double>(Clock::now() - tl).count();
       if (debug_) {
         std::fprintf(stderr, "it %d mu %.3e exact %d delta %.2e lam2 %.3e tmax %.3e t %.3e acc %d f %.10f msd %.3e",
                      sum.iterations, mu, (int)used_exact, used_exact ? delta_exact : delta_proj, lam2, tmax, t, (int)accepted, f_new, msd_new);
+        int nneg = 0;
+        double hmin = 1;
+        for (int i = 0; i < n; ++i) nneg += hf[i] < 0, hmin = std::min(hmin, hf[i]);
+        std::fprintf(stderr, " | hf<0 %d min %.3f |g| %.3e", nneg, hmin, g.cwiseAbs().maxCoeff());
         if (blocking >= 0)
           std::fprintf(stderr, " | face %d c %.3e mu/c %.3e cap %.3e", blocking, c[blocking], mu / c[blocking],
                        cap[blocking]);
@@ -703,14 +802,24 @@ class NewtonBackend : public Backend {
         // slowly (ratio >= projected_switch) for 3 steps in a row, switch to the exact Hessian.
         const double decrease = phi - phi_new;
         if (!used_exact && opt.projected_switch > 0) {
-          slow_full_steps = (t == 1.0 && last_decrease > 0 && decrease >= opt.projected_switch * last_decrease)
+          slow_full_steps = (t >= 1.0 && last_decrease > 0 && decrease >= opt.projected_switch * last_decrease)
                                 ? slow_full_steps + 1
                                 : 0;
-          if (slow_full_steps >= 3) projected_done = true;
+          if (slow_full_steps >= 3 || (opt.projected_max_steps > 0 && projected_steps >= opt.projected_max_steps))
+            projected_done = true;
         }
         last_decrease = decrease;
         x.swap(y);
         phi = phi_new, f = f_new, min_sdet = msd_new;
+        if (opt.dual) {
+          // dz = mu / c - z - (z / c) dc (Newton step of z c = mu), fraction to the boundary.
+          double az = 1;
+          for (int k = 0; k < m; ++k) {
+            dz[k] = mu / c[k] - z[k] - z[k] / c[k] * (t * dc[k]);
+            if (dz[k] < 0) az = std::min(az, -opt.dual_tau * z[k] / dz[k]);
+          }
+          for (int k = 0; k < m; ++k) z[k] += az * dz[k];
+        }
         ++sum.iterations;
         ls_fail_streak = 0;
         tracker.offer(x.data());
@@ -735,34 +844,58 @@ class NewtonBackend : public Backend {
       const bool done_mu = centred || (!accepted && lam2 > 0);
       if (done_mu) {
         const bool gap_ok = m * mu <= tol * (1 + std::abs(f));
-        if (gap_ok && eps_w >= eps) {
-          if (centred) {
+        bool hold = false;  // centred at the final mu, but the KKT residual is above kkt_tol * tol
+        if (gap_ok && eps_w >= eps && centred && opt.kkt_tol > 0) {
+          if (accepted) derivatives(), fresh = true;
+          // relative to the larger of 1 and the largest objective and barrier forces (as Ipopt scales
+          // its dual infeasibility by the size of the multipliers)
+          kkt_res = 0, kkt_scale = 1;
+          for (int k = 0; k < 2 * n; ++k) {
+            kkt_res = std::max(kkt_res, std::abs(gf[k] + mu * gb[k]));
+            kkt_scale = std::max({kkt_scale, std::abs(gf[k]), std::abs(mu * gb[k])});
+          }
+          // Or stagnated: a Newton decrement at rounding level and an extra step that did not halve
+          // the residual; it then lies in directions of huge barrier curvature (a slack near
+          // rounding level), where no step reduces it. (The decrement alone is no test: with
+          // that curvature lambda^2 = 1e-16 still leaves |grad| = 1e-4, bunny-1839.)
+          const bool stagnated = kkt_extra > 0 && at_rounding && kkt_res > 0.5 * kkt_prev;
+          kkt_ok = kkt_res <= opt.kkt_tol * tol * kkt_scale || stagnated;
+          kkt_stagnated = stagnated && kkt_res > opt.kkt_tol * tol * kkt_scale;
+          kkt_prev = kkt_res;
+          if (!kkt_ok && kkt_extra < opt.kkt_max_steps) hold = true, ++kkt_extra;
+        }
+        if (hold) {
+          // another Newton step at this mu
+        } else if (gap_ok && eps_w >= eps) {
+          if (centred && (opt.kkt_tol == 0 || kkt_ok)) {
             native = "newton_converged";
             status = SolveStatus::Converged;
+          } else if (centred) {
+            native = "newton_kkt_residual_above_tol";
+            status = SolveStatus::Acceptable;
           } else {
             native = "newton_stalled_at_final_mu";
             status = SolveStatus::Acceptable;
             stalled_at_final = true;
           }
           break;
-        }
-        if (gap_ok && !fn_changed) {  // eps_w < eps and it can no longer be raised
+        } else if (gap_ok && !fn_changed) {  // eps_w < eps and it can no longer be raised
           native = "newton_converged_lowered_eps";
           status = SolveStatus::Acceptable;
           break;
         }
-        if (eps_w < eps && mu_boosts < opt.eps_mu_boosts) {
+        if (!hold && eps_w < eps && mu_boosts < opt.eps_mu_boosts) {
           // Centred with the working bound still below eps_fraction: a stronger barrier pushes the
           // smallest faces up, so that the bound can follow.
           mu *= 10, ++mu_boosts, fn_changed = true;
           set_caps();
         }
-        const double mu_new = fn_changed && eps_w < eps
+        const double mu_new = hold || (fn_changed && eps_w < eps)
                                   ? mu
                                   : std::max(0.5 * mu_final(f), std::min(opt.mu_factor * mu, std::pow(mu, opt.mu_power)));
         if (mu_new < mu) {
           set_caps();  // multipliers of the centred point, before mu changes
-          predictor_left = opt.predictor_steps, mu_prev = mu;
+          predictor_left = opt.dual ? 0 : opt.predictor_steps, mu_prev = mu;
           mu = mu_new, fn_changed = true, ++outer;
         }
       }
@@ -780,12 +913,15 @@ class NewtonBackend : public Backend {
         status = SolveStatus::TimeLimit;
         break;
       }
-      if (accepted || fn_changed) {
-        derivatives();
-      }
+      if ((accepted || fn_changed) && !fresh) derivatives();
+      if ((accepted || fn_changed) && opt.dual) clamp_z();
+      fresh = false;
     }
 
     if (status == SolveStatus::Converged && lowered && eps_w < eps) status = SolveStatus::Acceptable;
+    // A KKT residual that stagnated above its tolerance: a point as good as rounding allows, not a
+    // verified KKT point, so say acceptable (as Ipopt's acceptable level) rather than converged.
+    if (status == SolveStatus::Converged && kkt_stagnated) status = SolveStatus::Acceptable;
     sum.status = status;
     sum.native_status = native;
     std::ostringstream msg;
@@ -797,7 +933,11 @@ class NewtonBackend : public Backend {
         << fmt(max_delta) << " x the objective's curvature), projected " << projected_steps << " times; "
         << factorizations << " factorizations (" << refactor << " retries with more regularization); reduced solves "
         << reduced_steps << " (mean " << fmt(reduced_steps ? double(reduced_vertices) / reduced_steps : 0.0)
-        << " strong vertices, " << pcg_iterations << " CG iterations in all, " << reduced_fallbacks << " fallbacks)";
+        << " strong vertices, " << pcg_iterations << " CG iterations in all, " << reduced_fallbacks << " fallbacks); " << extrapolations << " extrapolation trials";
+    if (opt.dual) msg << "; primal-dual Hessian, " << z_clamped << " multiplier clamps";
+    if (kkt_res >= 0)
+      msg << "; KKT residual max|grad Phi_mu| " << fmt(kkt_res) << ", scale " << fmt(kkt_scale) << " (" << kkt_extra
+          << " extra steps at the final mu" << (kkt_stagnated ? ", stagnated above kkt_tol x tolerance" : "") << ")";
     msg << "; time: derivatives " << fmt(t_deriv) << " s, assembly " << fmt(t_asm) << " s, factorization "
         << fmt(t_fact) << " s, line search " << fmt(t_ls) << " s";
     if (stalled_at_final) msg << "; the line search made no progress at the final mu";

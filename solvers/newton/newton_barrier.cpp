@@ -267,7 +267,7 @@ void BarrierModel::derivatives(const double* x, const double* E, double eps_w, b
   assemble(project ? HessianMode::Projected : HessianMode::Exact, 1.0, nullptr, hb);
 }
 
-int BarrierModel::assemble(HessianMode mode, double mu, const double* cap, double* hb) const {
+int BarrierModel::assemble(HessianMode mode, double mu, const double* cap, double* hb, const double* z) const {
   const double* S = scratch_.data();
   blocks_.resize(static_cast<size_t>(m_) * 36);
   double* Bk = blocks_.data();
@@ -279,8 +279,8 @@ int BarrierModel::assemble(HessianMode mode, double mu, const double* cap, doubl
     Eigen::Map<const Eigen::Matrix<double, 6, 1>> G(in + kG);
     Eigen::Map<const Eigen::Matrix<double, 6, 6>> K(in + kK);
     Eigen::Map<Eigen::Matrix<double, 6, 6>> M(Bk + static_cast<size_t>(f) * 36);
-    const double wg = mu / (D * D), wk = mu / D;
-    const bool project = mode == HessianMode::Projected;
+    const double wk = z ? z[f] : mu / D, wg = wk / D;
+    const bool project = mode == HessianMode::Projected || mode == HessianMode::Absolute;
     if (!project && mode == HessianMode::Capped && cap && wk > cap[f]) {
       // (mu/D) K+ + cap K-: the negative curvature weighted by the capped multiplier.
       Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(K);
@@ -296,7 +296,9 @@ int BarrierModel::assemble(HessianMode mode, double mu, const double* cap, doubl
       Eigen::LLT<Eigen::Matrix<double, 6, 6>> llt(M);
       if (llt.info() == Eigen::Success) continue;
       Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(M);
-      const Eigen::Matrix<double, 6, 1> lam = es.eigenvalues().cwiseMax(0.0);
+      const Eigen::Matrix<double, 6, 1> lam = mode == HessianMode::Absolute
+                                                  ? Eigen::Matrix<double, 6, 1>(es.eigenvalues().cwiseAbs())
+                                                  : Eigen::Matrix<double, 6, 1>(es.eigenvalues().cwiseMax(0.0));
       M.noalias() = es.eigenvectors() * lam.asDiagonal() * es.eigenvectors().transpose();
       ++modified;
     }
@@ -325,6 +327,16 @@ void BarrierModel::face_coupling(double* out) const {
       for (int L = 0; L < 6; ++L)
         if (K / 2 != L / 2) mx = std::max(mx, std::abs(in[6 * K + L]));
     out[f] = mx;
+  }
+}
+
+void BarrierModel::slack_derivative(const double* p, double* dc) const {
+  const Faces& F = p_.faces();
+  for (int f = 0; f < m_; ++f) {
+    const double* in = scratch_.data() + static_cast<size_t>(f) * kFaceBlock;
+    double d = 0;
+    for (int q = 0; q < 6; ++q) d += in[kG + q] * p[2 * F(f, q / 2) + q % 2];
+    dc[f] = d;
   }
 }
 

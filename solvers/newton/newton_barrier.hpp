@@ -43,7 +43,7 @@ void tangent_bases(const double* x, int n, double* E);
 /// y = R_x(t p) (see above), y and x may not alias.
 void retract(const double* x, const double* E, const double* p, double t, int n, double* y);
 
-enum class HessianMode { Exact, Capped, Projected };
+enum class HessianMode { Exact, Capped, Projected, Absolute };
 
 class BarrierModel {
  public:
@@ -76,9 +76,17 @@ class BarrierModel {
   ///    the face much nearer its bound than the central path puts it) the negative eigenvalues of
   ///    K are weighted by cap[f] instead of mu / D, which bounds the barrier's negative curvature
   ///    at the multiplier level;
-  ///  - Projected: every face block projected onto the PSD cone.
+  ///  - Projected: every face block projected onto the PSD cone;
+  ///  - Absolute: every face block's negative eigenvalues replaced by their absolute values (a
+  ///    positive definite model that keeps the size of the negative curvature as a step bound).
   /// Returns the number of faces modified.
-  int assemble(HessianMode mode, double mu, const double* cap, double* hb) const;
+  /// z (optional, m entries): primal-dual weights; face f's block is then z_f / D G G^T + z_f K
+  /// (its multiplier estimate z_f in place of mu / D; z_f = mu / D gives the barrier Hessian).
+  int assemble(HessianMode mode, double mu, const double* cap, double* hb, const double* z = nullptr) const;
+
+  /// dc[f] = G_f . p: the linearised change of face f's slack along the tangent step p, from the
+  /// kept face data.
+  void slack_derivative(const double* p, double* dc) const;
 
   /// After derivatives(..., project = false): hf = max(hf_exact, 0) (may alias hf_exact) and hb =
   /// the projected barrier Hessian at mu = 1. Returns the number of face blocks that were not PSD.
