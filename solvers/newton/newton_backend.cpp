@@ -880,8 +880,12 @@ class NewtonBackend : public Backend {
           }
           break;
         } else if (gap_ok && !fn_changed) {  // eps_w < eps and it can no longer be raised
-          native = "newton_converged_lowered_eps";
-          status = SolveStatus::Acceptable;
+          // Acceptable only when the bound that was reached is positive; a working bound <= 0 (a
+          // start with floating-point dets <= 0, e.g. dino-3916's barycentric start) means that
+          // the orientation rows det >= eps are not met at all: a failure, whatever the map's
+          // certificate says.
+          native = eps_w > 0 ? "newton_converged_lowered_eps" : "newton_bound_not_positive";
+          status = eps_w > 0 ? SolveStatus::Acceptable : SolveStatus::Failed;
           break;
         }
         if (!hold && eps_w < eps && mu_boosts < opt.eps_mu_boosts) {
