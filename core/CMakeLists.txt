@@ -12,7 +12,7 @@ target_link_libraries(sm_certificate PUBLIC sm_mesh PRIVATE CGAL::CGAL)
 add_library(sm_param problem.cpp init_maps.cpp)
 target_link_libraries(sm_param PUBLIC sm_mesh sm_certificate)
 
-# Overlay of two spherical maps and projection to both meshes (CGAL's exact orientation, privately).
+# Overlay of two spherical maps and projection to both meshes (exact orientation via sm_certificate).
 add_library(sm_overlay overlay.cpp)
-target_link_libraries(sm_overlay PUBLIC sm_mesh sm_certificate PRIVATE CGAL::CGAL)
+target_link_libraries(sm_overlay PUBLIC sm_mesh sm_certificate)
 target_compile_definitions(sm_overlay PRIVATE _USE_MATH_DEFINES)

@@ -52,6 +52,8 @@ inline double vo_area(const double* a, const double* b, const double* c) {
 
 }  // namespace
 
+int orientation_sign(const double* a, const double* b, const double* c) { return exact_sign(a, b, c); }
+
 int orientation_sign(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
   if (!a.allFinite() || !b.allFinite() || !c.allFinite()) return 0;
   return exact_sign(a.data(), b.data(), c.data());

@@ -49,5 +49,7 @@ double spherical_triangle_area(const Eigen::Vector3d& a, const Eigen::Vector3d& 
 
 /// Exact sign of det(a, b, c): +1, 0 or -1.
 int orientation_sign(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c);
+/// The same on raw x, y, z triples (for inner loops over row-major Points).
+int orientation_sign(const double* a, const double* b, const double* c);
 
 }  // namespace sm

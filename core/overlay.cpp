@@ -50,8 +50,6 @@
 //    Points on arc a b get l_c = 0, so the projection is continuous across edges.
 #include "overlay.hpp"
 
-#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
-
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
@@ -67,20 +65,12 @@ namespace sm {
 
 namespace {
 
-using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
-using CPoint = Kernel::Point_3;
 using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-/// Exact sign of det(a, b, c) (same predicate as sm::orientation_sign, without its Eigen wrappers:
-/// this is the inner loop).
-inline int orient(const double* a, const double* b, const double* c) {
-  static const CPoint origin(0, 0, 0);
-  const CGAL::Orientation o =
-      CGAL::orientation(origin, CPoint(a[0], a[1], a[2]), CPoint(b[0], b[1], b[2]), CPoint(c[0], c[1], c[2]));
-  return o == CGAL::POSITIVE ? 1 : (o == CGAL::NEGATIVE ? -1 : 0);
-}
+/// Exact sign of det(a, b, c): the certificate's predicate (CGAL's filtered orientation).
+inline int orient(const double* a, const double* b, const double* c) { return orientation_sign(a, b, c); }
 
 inline double det3(const double* a, const double* b, const double* c) {
   return a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2]) + a[2] * (b[0] * c[1] - b[1] * c[0]);
