@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "mesh_io.hpp"
+#include "program_test.hpp"
 #include "shapes.hpp"
 
 namespace {
@@ -15,37 +16,23 @@ namespace {
 namespace fs = std::filesystem;
 using namespace sm;
 
-class Cli : public ::testing::Test {
+class Cli : public sm::testing::ProgramTest {
  protected:
+  Cli() : ProgramTest(SM_CLI, "sm_test_cli_") {}
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("sm_test_cli_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(dir_);
+    ProgramTest::SetUp();
     TriMesh bumpy = shapes::bumpy_sphere(2, 0.3, 3);
     write_mesh(p("bumpy.off"), bumpy);
     TriMesh tube = shapes::bent_tube(30, 8, 8.0, 0.3, 4.0);
     write_mesh(p("tube.obj"), tube);
     std::ofstream(p("open.off")) << "OFF\n4 3 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n";
   }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string p(const std::string& name) const { return (dir_ / name).string(); }
-  // Runs spheremorph with args; returns its exit code; stdout+stderr in out_.
-  int run(const std::string& args) {
-    const std::string log = p("log.txt");
-    const std::string cmd = std::string(SM_CLI) + " " + args + " > " + log + " 2>&1";
-    const int st = std::system(cmd.c_str());
-    std::ifstream in(log);
-    out_.assign(std::istreambuf_iterator<char>(in), {});
-    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  }
-  fs::path dir_;
-  std::string out_;
 };
 
 TEST_F(Cli, HelpForEverySubcommand) {
   EXPECT_EQ(run("--help"), 0);
   EXPECT_NE(out_.find("Exit codes"), std::string::npos);
-  for (const char* sub : {"param", "check", "info", "solvers"}) EXPECT_EQ(run(std::string(sub) + " --help"), 0) << sub;
+  for (const char* sub : {"param", "morph", "check", "info", "solvers"}) EXPECT_EQ(run(std::string(sub) + " --help"), 0) << sub;
   EXPECT_EQ(run(""), 1);
   EXPECT_EQ(run("frobnicate"), 1);
 }

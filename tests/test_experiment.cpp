@@ -19,6 +19,7 @@
 #include "errors.hpp"
 #include "shapes.hpp"
 #include "topology.hpp"
+#include "program_test.hpp"
 
 namespace {
 
@@ -60,25 +61,10 @@ TEST(Decimate, RefusesBadTargets) {
   EXPECT_THROW(decimate_to_vertices(ico, o), InputError);
 }
 
-class Runner : public ::testing::Test {
+class Runner : public sm::testing::ProgramTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("sm_test_experiment_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string p(const std::string& name) const { return (dir_ / name).string(); }
+  Runner() : ProgramTest(SM_EXPERIMENT, "sm_test_experiment_") {}
   void write(const std::string& name, const std::string& text) { std::ofstream(p(name)) << text; }
-  int run(const std::string& args) {
-    const std::string log = p("log.txt");
-    const std::string cmd = std::string(SM_EXPERIMENT) + " " + args + " > " + log + " 2>&1";
-    const int st = std::system(cmd.c_str());
-    std::ifstream in(log);
-    out_.assign(std::istreambuf_iterator<char>(in), {});
-    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  }
   std::vector<std::string> listed() const {  // "INDEX KEY" lines of --list
     std::vector<std::string> keys;
     std::istringstream in(out_);
@@ -86,8 +72,6 @@ class Runner : public ::testing::Test {
     while (in >> idx >> key) keys.push_back(idx + " " + key);
     return keys;
   }
-  fs::path dir_;
-  std::string out_;
 };
 
 const char* kTiny = R"({

@@ -11,6 +11,7 @@
 
 #include "mesh_io.hpp"
 #include "shapes.hpp"
+#include "program_test.hpp"
 #include "topology.hpp"
 
 namespace {
@@ -18,26 +19,14 @@ namespace {
 namespace fs = std::filesystem;
 using namespace sm;
 
-class Morph : public ::testing::Test {
+class Morph : public sm::testing::ProgramTest {
  protected:
+  Morph() : ProgramTest(SM_CLI, "sm_test_morph_") {}
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("sm_test_morph_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    ProgramTest::SetUp();
     write_mesh(p("a.off"), shapes::bumpy_sphere(2, 0.3, 3));
     write_mesh(p("b.obj"), shapes::spiky_star(2, 6, 1.8));
     std::ofstream(p("open.off")) << "OFF\n4 3 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n";
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string p(const std::string& name) const { return (dir_ / name).string(); }
-  int run(const std::string& args) {
-    const std::string log = p("log.txt");
-    const std::string cmd = std::string(SM_CLI) + " " + args + " > " + log + " 2>&1";
-    const int st = std::system(cmd.c_str());
-    std::ifstream in(log);
-    out_.assign(std::istreambuf_iterator<char>(in), {});
-    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
   }
   // No morph output (and no staging directory) in dir.
   static void expect_no_outputs(const fs::path& dir) {
@@ -48,8 +37,6 @@ class Morph : public ::testing::Test {
       EXPECT_EQ(e.path().filename().string().rfind(".morph-staging", 0), std::string::npos) << e.path();
     }
   }
-  fs::path dir_;
-  std::string out_;
 };
 
 TEST_F(Morph, WritesEveryOutputWithConsistentMergedMeshes) {
