@@ -133,6 +133,7 @@
 #include <omp.h>
 #endif
 
+#include "backend_options.hpp"
 #include "newton_barrier.hpp"
 
 namespace sm {
@@ -206,110 +207,66 @@ struct Options {
   int max_backtracks = 60, threads = 0, projected_levels = 1, predictor_steps = 1, eps_mu_boosts = 6;
 };
 
-double parse_double(const std::string& key, const std::string& v, double lo, double hi, bool lo_open) {
-  size_t used = 0;
-  double d = 0;
-  try {
-    d = std::stod(v, &used);
-  } catch (...) {
-    used = 0;
-  }
-  if (used != v.size() || !std::isfinite(d) || d > hi || d < lo || (lo_open && d == lo))
-    throw std::invalid_argument("newton: invalid value '" + v + "' for option " + key);
-  return d;
-}
+std::string fmt(double v) { return BackendOptionReader::format(v); }
 
-std::string fmt(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
+// Smallest double above lo / largest below hi: the open ends of option ranges.
+double above(double lo) { return std::nextafter(lo, std::numeric_limits<double>::infinity()); }
+double below(double hi) { return std::nextafter(hi, -std::numeric_limits<double>::infinity()); }
+
+bool on_off(BackendOptionReader& r, const std::string& key, const char* dflt) {
+  return r.choice(key, dflt, {"on", "off"}) == "on";
 }
 
 Options parse_options(const SolverOptions& so, std::vector<std::pair<std::string, std::string>>& used) {
-  std::map<std::string, std::string> kv = {
-#ifdef SM_NEWTON_HAVE_CHOLMOD
-      {"linear_solver", "auto"}, {"ordering", "metis"},
-#else
-      {"linear_solver", "auto"}, {"ordering", "amd"},
-#endif
-      {"hessian", "capped"},        {"curvature_cap", "10"},      {"max_correction", "1e10"},
-      {"correction_decay", "3"},    {"regularization", "1e-12"},  {"projected_levels", "1"},   {"projected_switch", "0.5"},
-      {"predictor_steps", "1"},     {"mu_init", "auto"},          {"mu_init_factor", "1"},
-      {"mu_factor", "0.1"},         {"mu_power", "1"},            {"centering_tol", "1"},
-      {"armijo", "0.0001"},         {"backtrack", "0.5"},         {"max_backtracks", "60"},
-      {"boundary_fraction", "0.9"}, {"eps_start_fraction", "0.5"}, {"eps_mu_boosts", "6"},
-      {"threads", "0"},             {"reduced_tol", "1"},         {"reduced_max_fraction", "0.7"},
-      {"pcg_tol", "1e-10"},         {"pcg_max_iter", "100"},
-      {"correction_increase", "8"}, {"extrapolate", "1"},          {"projection", "clamp"},
-      {"dual", "on"},              {"dual_kappa", "10"},         {"dual_tau", "0.99"},
-      {"dual_projected", "off"},      {"projected_max_steps", "40"},
-      {"kkt_tol", "1"},             {"reduced_projected", "on"},             {"kkt_max_steps", "20"},
-  };
-  for (const auto& [k, v] : so.backend_options) {
-    if (!kv.count(k)) throw std::invalid_argument("newton: unknown option '" + k + "'");
-    kv[k] = v;
-  }
+  BackendOptionReader r("newton", so.backend_options);
   Options o;
-  o.linear_solver = kv["linear_solver"];
-  if (o.linear_solver != "ldlt" && o.linear_solver != "auto"
 #ifdef SM_NEWTON_HAVE_CHOLMOD
-      && o.linear_solver != "cholmod" && o.linear_solver != "cholmod_supernodal"
+  o.linear_solver = r.choice("linear_solver", "auto", {"auto", "ldlt", "cholmod", "cholmod_supernodal"});
+  o.ordering = r.choice("ordering", "metis", {"auto", "amd", "metis", "nesdis"});
+#else
+  o.linear_solver = r.choice("linear_solver", "auto", {"auto", "ldlt"});
+  o.ordering = r.choice("ordering", "amd", {"auto", "amd", "metis", "nesdis"});
 #endif
-  )
-    throw std::invalid_argument("newton: invalid value '" + o.linear_solver + "' for option linear_solver");
-  o.ordering = kv["ordering"];
-  if (o.ordering != "auto" && o.ordering != "amd" && o.ordering != "metis" && o.ordering != "nesdis")
-    throw std::invalid_argument("newton: invalid value '" + o.ordering + "' for option ordering");
-  o.hessian = kv["hessian"];
-  if (o.hessian != "capped" && o.hessian != "exact" && o.hessian != "projected")
-    throw std::invalid_argument("newton: invalid value '" + o.hessian + "' for option hessian");
-  if (kv["dual"] != "on" && kv["dual"] != "off")
-    throw std::invalid_argument("newton: invalid value '" + kv["dual"] + "' for option dual");
-  o.dual = kv["dual"] == "on";
-  o.dual_projected = kv["dual_projected"] == "on";
-  o.reduced_projected = kv["reduced_projected"] == "on";
-  o.dual_kappa = parse_double("dual_kappa", kv["dual_kappa"], 1, 1e30, false);
-  o.dual_tau = parse_double("dual_tau", kv["dual_tau"], 0, 1, true);
-  o.projection = kv["projection"];
-  if (o.projection != "clamp" && o.projection != "abs")
-    throw std::invalid_argument("newton: invalid value '" + o.projection + "' for option projection");
-  o.curvature_cap = parse_double("curvature_cap", kv["curvature_cap"], 1, 1e30, false);
-  o.max_correction = parse_double("max_correction", kv["max_correction"], 0, 1e30, false);
-  o.correction_decay = parse_double("correction_decay", kv["correction_decay"], 1, 1e30, false);
-  o.correction_increase = parse_double("correction_increase", kv["correction_increase"], 1, 1e30, true);
-  o.extrapolate = parse_double("extrapolate", kv["extrapolate"], 1, 1e30, false);
-  o.projected_switch = parse_double("projected_switch", kv["projected_switch"], 0, 1, false);
-  if (kv["mu_init"] == "auto") {
-    o.mu_auto = true;
-  } else {
-    o.mu_auto = false;
-    o.mu_init = parse_double("mu_init", kv["mu_init"], 0, 1e12, true);
-  }
-  o.mu_init_factor = parse_double("mu_init_factor", kv["mu_init_factor"], 0, 1e12, true);
-  o.mu_factor = parse_double("mu_factor", kv["mu_factor"], 0, 0.99, true);
-  o.mu_power = parse_double("mu_power", kv["mu_power"], 1, 2, false);
-  o.centering_tol = parse_double("centering_tol", kv["centering_tol"], 0, 1e6, true);
-  o.regularization = parse_double("regularization", kv["regularization"], 0, 1, false);
-  o.armijo = parse_double("armijo", kv["armijo"], 0, 0.5, true);
-  o.backtrack = parse_double("backtrack", kv["backtrack"], 0, 0.9, true);
-  o.max_backtracks = static_cast<int>(parse_double("max_backtracks", kv["max_backtracks"], 1, 1000, false));
-  o.boundary_fraction = parse_double("boundary_fraction", kv["boundary_fraction"], 0, 1, true);
-  if (o.boundary_fraction >= 1) throw std::invalid_argument("newton: boundary_fraction must be < 1");
-  o.eps_start_fraction = parse_double("eps_start_fraction", kv["eps_start_fraction"], 0, 1, true);
-  if (o.eps_start_fraction >= 1) throw std::invalid_argument("newton: eps_start_fraction must be < 1");
-  o.threads = static_cast<int>(parse_double("threads", kv["threads"], 0, 1024, false));
-  o.projected_levels = static_cast<int>(parse_double("projected_levels", kv["projected_levels"], 0, 1000, false));
-  o.predictor_steps = static_cast<int>(parse_double("predictor_steps", kv["predictor_steps"], 0, 1000, false));
-  o.eps_mu_boosts = static_cast<int>(parse_double("eps_mu_boosts", kv["eps_mu_boosts"], 0, 100, false));
-  o.reduced_tol = parse_double("reduced_tol", kv["reduced_tol"], 0, 1e30, false);
-  o.reduced_max_fraction = parse_double("reduced_max_fraction", kv["reduced_max_fraction"], 0, 1, false);
-  o.pcg_tol = parse_double("pcg_tol", kv["pcg_tol"], 0, 1, true);
-  o.projected_max_steps = static_cast<int>(parse_double("projected_max_steps", kv["projected_max_steps"], 0, 1e9, false));
-  o.kkt_tol = parse_double("kkt_tol", kv["kkt_tol"], 0, 1e30, false);
-  o.kkt_max_steps = static_cast<int>(parse_double("kkt_max_steps", kv["kkt_max_steps"], 0, 1e9, false));
-  o.pcg_max_iter = static_cast<int>(parse_double("pcg_max_iter", kv["pcg_max_iter"], 1, 100000, false));
-  for (const auto& [k, v] : kv) used.emplace_back(k, v);
+  o.hessian = r.choice("hessian", "capped", {"capped", "exact", "projected"});
+  o.dual = on_off(r, "dual", "on");
+  o.dual_projected = on_off(r, "dual_projected", "off");
+  o.reduced_projected = on_off(r, "reduced_projected", "on");
+  o.dual_kappa = r.number("dual_kappa", 10, 1, 1e30);
+  o.dual_tau = r.number("dual_tau", 0.99, above(0), 1);
+  o.projection = r.choice("projection", "clamp", {"clamp", "abs"});
+  o.curvature_cap = r.number("curvature_cap", 10, 1, 1e30);
+  o.max_correction = r.number("max_correction", 1e10, 0, 1e30);
+  o.correction_decay = r.number("correction_decay", 3, 1, 1e30);
+  o.correction_increase = r.number("correction_increase", 8, above(1), 1e30);
+  o.extrapolate = r.number("extrapolate", 1, 1, 1e30);
+  o.projected_switch = r.number("projected_switch", 0.5, 0, 1);
+  const std::optional<double> mu_init = r.number_or_auto("mu_init", above(0), 1e12);
+  o.mu_auto = !mu_init;
+  if (mu_init) o.mu_init = *mu_init;
+  r.record("mu_init", mu_init ? fmt(*mu_init) : "auto");
+  o.mu_init_factor = r.number("mu_init_factor", 1, above(0), 1e12);
+  o.mu_factor = r.number("mu_factor", 0.1, above(0), 0.99);
+  o.mu_power = r.number("mu_power", 1, 1, 2);
+  o.centering_tol = r.number("centering_tol", 1, above(0), 1e6);
+  o.regularization = r.number("regularization", 1e-12, 0, 1);
+  o.armijo = r.number("armijo", 1e-4, above(0), 0.5);
+  o.backtrack = r.number("backtrack", 0.5, above(0), 0.9);
+  o.max_backtracks = static_cast<int>(r.integer("max_backtracks", 60, 1, 1000));
+  o.boundary_fraction = r.number("boundary_fraction", 0.9, above(0), below(1));
+  o.eps_start_fraction = r.number("eps_start_fraction", 0.5, above(0), below(1));
+  o.threads = static_cast<int>(r.integer("threads", 0, 0, 1024));
+  o.projected_levels = static_cast<int>(r.integer("projected_levels", 1, 0, 1000));
+  o.predictor_steps = static_cast<int>(r.integer("predictor_steps", 1, 0, 1000));
+  o.eps_mu_boosts = static_cast<int>(r.integer("eps_mu_boosts", 6, 0, 100));
+  o.reduced_tol = r.number("reduced_tol", 1, 0, 1e30);
+  o.reduced_max_fraction = r.number("reduced_max_fraction", 0.7, 0, 1);
+  o.pcg_tol = r.number("pcg_tol", 1e-10, above(0), 1);
+  o.pcg_max_iter = static_cast<int>(r.integer("pcg_max_iter", 100, 1, 100000));
+  o.projected_max_steps = static_cast<int>(r.integer("projected_max_steps", 40, 0, 1000000000));
+  o.kkt_tol = r.number("kkt_tol", 1, 0, 1e30);
+  o.kkt_max_steps = static_cast<int>(r.integer("kkt_max_steps", 20, 0, 1000000000));
+  r.finish();
+  used.insert(used.end(), r.used().begin(), r.used().end());
   return o;
 }
 
