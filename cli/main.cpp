@@ -292,7 +292,7 @@ int main(int argc, char** argv) {
   morph->add_option("A", ma.a, "source mesh (t = 0)")->required();
   morph->add_option("B", ma.b, "target mesh (t = 1)")->required();
   morph->add_option("-o,--output", ma.dir, "output directory (created if missing; its parent must exist)")->required();
-  morph->add_option("--frames", ma.frames, "rendered frames from t = 0 to 1")->check(CLI::Range(2, 100000))->capture_default_str();
+  morph->add_option("--frames", ma.frames, "rendered frames from t = 0 to 1")->check(CLI::Range(2, 10000))->capture_default_str();
   morph->add_option("--size", ma.size, "frame size WxH in pixels")->capture_default_str();
   morph->add_option("--sphere-a", ma.sphere_a, "precomputed certified spherical map of A (as `param -o` writes it)");
   morph->add_option("--sphere-b", ma.sphere_b, "precomputed certified spherical map of B");

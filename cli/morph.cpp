@@ -2,7 +2,9 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 
 #include "errors.hpp"
@@ -53,14 +55,18 @@ class Staging {
   // Moves the staged outputs into dir: stale outputs of an earlier morph (stats.json first) are
   // removed, then the new ones renamed in, stats.json last.
   void commit() {
-    std::error_code ec;
-    fs::remove(dir_ / kStats, ec);
-    for (const char* name : kOutputs) fs::remove_all(dir_ / name, ec);
+    remove_old(kStats);
+    for (const char* name : kOutputs) remove_old(name);
     for (const char* name : kOutputs) move_in(name);
     move_in(kStats);
   }
 
  private:
+  void remove_old(const char* name) {
+    std::error_code ec;
+    fs::remove_all(dir_ / name, ec);
+    if (ec) throw IOError((dir_ / name).string() + ": an earlier output cannot be removed: " + ec.message());
+  }
   void move_in(const char* name) {
     if (!fs::exists(path_ / name)) return;
     std::error_code ec;
@@ -70,7 +76,9 @@ class Staging {
   fs::path dir_, path_;
 };
 
-void prepare_output_dir(const fs::path& dir) {
+void prepare_output_dir(fs::path dir) {
+  dir = dir.lexically_normal();
+  if (dir.filename().empty() && dir.has_parent_path()) dir = dir.parent_path();  // "out/" -> "out"
   std::error_code ec;
   if (fs::exists(dir, ec) && !fs::is_directory(dir, ec)) throw IOError(dir.string() + ": exists and is not a directory");
   if (!fs::exists(dir, ec)) {
@@ -124,7 +132,8 @@ MorphSide prepare_morph_side(const std::string& mesh_path, const std::string& sp
 MorphRun run_morph(const std::string& path_a, const std::string& path_b, const std::string& dir_path,
                    const MorphRequest& req) {
   const auto t0 = Clock::now();
-  const fs::path dir(dir_path);
+  fs::path dir = fs::path(dir_path).lexically_normal();
+  if (dir.filename().empty() && dir.has_parent_path()) dir = dir.parent_path();
   prepare_output_dir(dir);  // refuse an unusable DIR before any expensive work
 
   MorphRun run;
@@ -136,7 +145,13 @@ MorphRun run_morph(const std::string& path_a, const std::string& path_b, const s
                              "); its certified-valid " + to_string(s->run.solve.end_state) + " is used");
 
   const auto t1 = Clock::now();
-  run.overlay = overlay_spherical_meshes(run.a.input.mesh, run.a.sphere, run.b.input.mesh, run.b.sphere, req.overlay);
+  try {
+    run.overlay = overlay_spherical_meshes(run.a.input.mesh, run.a.sphere, run.b.input.mesh, run.b.sphere, req.overlay);
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::runtime_error& e) {  // degeneracies not resolved within the retries
+    throw SolveError(path_a + " and " + path_b + ": no overlay of the two maps: " + e.what());
+  }
   run.time_overlay_s = since(t1);
 
   Staging staging(dir);
@@ -172,7 +187,9 @@ nlohmann::json morph_stats(const MorphRun& run, const MorphRequest& req) {
                  {"intersections", o.num_intersections},
                  {"vertices_from_a", o.num_a_vertices},
                  {"vertices_from_b", o.num_b_vertices},
-                 {"degeneracy_retries", o.retries}};
+                 {"degeneracy_retries", o.retries},
+                 {"degeneracy_rotation_rad",
+                  std::acos(std::clamp((o.rotation_b.trace() - 1) / 2, -1.0, 1.0))}};
   j["times_s"] = {{"load", run.a.time_load_s + run.b.time_load_s},
                   {"maps", run.a.time_map_s + run.b.time_map_s},
                   {"overlay", run.time_overlay_s},

@@ -174,13 +174,18 @@ void write_json_file(const std::string& path, const nlohmann::json& j) {
   namespace fs = std::filesystem;
   const fs::path target(path);
   const fs::path tmp = target.string() + ".tmp" + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp);
-    if (!out) throw IOError(path + ": cannot be written");
-    out << j.dump(2) << "\n";
-    if (!out) throw IOError(path + ": write failed");
-  }
   std::error_code ec;
+  {
+    // Invalid UTF-8 (e.g. in a file name) is replaced rather than failing after all the work.
+    const std::string text = j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+    std::ofstream out(tmp);
+    if (out) out << text;
+    if (!out) {
+      out.close();
+      fs::remove(tmp, ec);
+      throw IOError(path + ": cannot be written");
+    }
+  }
   fs::rename(tmp, target, ec);
   if (ec) {
     fs::remove(tmp, ec);

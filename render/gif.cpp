@@ -93,10 +93,11 @@ void make_gif(const std::string& frames_dir, const std::string& gif_path, int de
     throw IOError(gif_path + ": could not run ImageMagick's `convert`: " + std::strerror(spawn_error));
   }
   int status = 0;
-  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  pid_t waited = -1;
+  while ((waited = waitpid(pid, &status, 0)) < 0 && errno == EINTR) {
   }
   const std::string output = read_tail(log, 600);
-  const bool exited_ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;
+  const bool exited_ok = waited == pid && WIFEXITED(status) && WEXITSTATUS(status) == 0;
   char magic[4] = {};
   if (exited_ok) {
     std::ifstream in(tmp, std::ios::binary);

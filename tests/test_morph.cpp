@@ -73,6 +73,8 @@ TEST_F(Morph, WritesEveryOutputWithConsistentMergedMeshes) {
   EXPECT_EQ(j["b"]["certificate"]["valid"], true);
   for (const char* k : {"maps", "overlay", "projection", "render", "total"}) EXPECT_TRUE(j["times_s"].contains(k)) << k;
   EXPECT_EQ(j["render"]["frames"], 4);
+  EXPECT_EQ(j["merged"]["degeneracy_retries"], 0);
+  EXPECT_EQ(j["merged"]["degeneracy_rotation_rad"], 0.0);
   // A's vertices come first in the merged mesh, at A's positions exactly.
   for (int i = 0; i < a.num_vertices(); ++i) ASSERT_EQ(ma.V.row(i), a.V.row(i)) << i;
 }
@@ -110,12 +112,14 @@ TEST_F(Morph, BadInputsAreRefusedWithoutOutputs) {
   EXPECT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + p("a.off") + " -q"), 4) << out_;
   EXPECT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + p("o3") + " --size 10 -q"), 1) << out_;
   EXPECT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + p("o3") + " --frames 1 -q"), 1) << out_;
+  EXPECT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + p("o3") + " --frames 20000 -q"), 1) << out_;
   expect_no_outputs(p("o3"));
 }
 
 TEST_F(Morph, ARerunReplacesTheOutputsOfAnEarlierOne) {
   const std::string out = p("out");
-  ASSERT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + out + " --solver newton --frames 3 --size 32x32 -q"), 0)
+  // A not-yet-existing DIR given with a trailing slash is created like any other.
+  ASSERT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + out + "/ --solver newton --frames 3 --size 32x32 -q"), 0)
       << out_;
   ASSERT_TRUE(fs::exists(out + "/frames/frame_0002.png"));
   ASSERT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + out + " --solver newton --frames 2 --size 32x32 -q"), 0)

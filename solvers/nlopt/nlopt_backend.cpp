@@ -168,7 +168,7 @@ Config parse_config(const SphereProblem& p, const SolverOptions& o, double f0,
     c.lo_fraction = r.number("lo_fraction", c.lo_fraction, 1e-12, 0.5);
     c.round_ftol = r.number("round_ftol", c.round_ftol, 0, 1);
     c.final_ftol = r.number("final_ftol", c.final_ftol, 0, 1);
-    c.gtol = r.number("gradient_tolerance", o.tolerance, 0, 1e6);
+    c.gtol = r.number("gradient_tolerance", o.tolerance, 1e-300, 1e6);
     c.centring = r.number("centring", c.centring, 0, 1e12);
     c.lbfgs_memory = static_cast<int>(r.integer("lbfgs_memory", c.lbfgs_memory, 1, 1000));
   } else {
