@@ -134,6 +134,11 @@ MorphRun run_morph(const std::string& path_a, const std::string& path_b, const s
   const auto t0 = Clock::now();
   fs::path dir = fs::path(dir_path).lexically_normal();
   if (dir.filename().empty() && dir.has_parent_path()) dir = dir.parent_path();
+  if (req.sphere_a.empty() || req.sphere_b.empty()) {  // a map will be computed: check the request first
+    auto backend = create_backend(req.param.solver);
+    if (!backend) throw std::invalid_argument("unknown or not compiled-in solver '" + req.param.solver + "'");
+    check_backend_options(*backend, req.param.solver_options);
+  }
   prepare_output_dir(dir);  // refuse an unusable DIR before any expensive work
 
   MorphRun run;

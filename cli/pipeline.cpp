@@ -56,6 +56,7 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& req) {
   const auto t0 = Clock::now();
   auto backend = create_backend(req.solver);
   if (!backend) throw std::invalid_argument("unknown or not compiled-in solver '" + req.solver + "'");
+  check_backend_options(*backend, req.solver_options);  // a bad option is a usage error, before any work
   ParamRun run;
   run.centre = surface_centroid(mesh);
   run.target = central_projection(mesh, run.centre);

@@ -113,6 +113,12 @@ TEST_F(Morph, BadInputsAreRefusedWithoutOutputs) {
   EXPECT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + p("o3") + " --size 10 -q"), 1) << out_;
   EXPECT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + p("o3") + " --frames 1 -q"), 1) << out_;
   EXPECT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + p("o3") + " --frames 20000 -q"), 1) << out_;
+  // A bad back-end option or solver is a usage error found before any work: DIR is not even created.
+  EXPECT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + p("o4") + " --solver newton --solver-option frobnicate=1 -q"), 1)
+      << out_;
+  EXPECT_NE(out_.find("frobnicate"), std::string::npos) << out_;
+  EXPECT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + p("o4") + " --solver nosuch -q"), 1) << out_;
+  EXPECT_FALSE(fs::exists(p("o4")));
   expect_no_outputs(p("o3"));
 }
 

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "shapes.hpp"
+
 namespace sm {
 
 const char* to_string(SolveStatus s) {
@@ -79,6 +81,18 @@ void finalize_end_state(const SphereProblem& problem, const Points& start, const
   summary.certificate = certify_sphere_map(problem.faces(), summary.X, options.certificate);
   summary.final_objective = problem.objective(summary.X.data());
   summary.end_state = EndState::Invalid;
+}
+
+void check_backend_options(Backend& backend, const SolverOptions& options) {
+  if (options.backend_options.empty()) return;
+  const TriMesh octa = shapes::octahedron();
+  SphereProblem tiny(octa.F, octa.V, kDefaultEpsFraction);
+  SolverOptions probe = options;
+  probe.max_iterations = 1;
+  probe.time_limit_s = 0;
+  probe.progress = nullptr;
+  probe.keep_trace = false;
+  backend.solve(tiny, octa.V, probe);  // throws std::invalid_argument for a refused option
 }
 
 }  // namespace sm

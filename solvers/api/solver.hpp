@@ -93,6 +93,12 @@ class Backend {
   virtual SolverSummary solve(const SphereProblem& problem, const Points& start, const SolverOptions& options) = 0;
 };
 
+/// Throws std::invalid_argument when options.backend_options would be refused by backend's solve
+/// (unknown key, bad value), without the cost of the real problem: the back-end is run for one
+/// iteration on a tiny problem (an octahedron and its own projection). For checking a request
+/// before expensive work (initial maps, output directories).
+void check_backend_options(Backend& backend, const SolverOptions& options);
+
 /// Back-ends compiled into this build.
 std::vector<BackendInfo> available_backends();
 /// Creates a back-end by name ("none", "ipopt", ...); nullptr when not compiled in.
