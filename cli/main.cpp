@@ -159,7 +159,7 @@ ParamRequest param_request(const ParamArgs& a) {
 
 // Registers the parameterization options on a subcommand (param, morph).
 void add_param_options(CLI::App* c, ParamArgs& pa) {
-  c->add_option("--init", pa.init, "initial map")->check(CLI::IsMember({"auto", "laplace", "barycentric", "tutte"}))->capture_default_str();
+  c->add_option("--init", pa.init, "initial map")->check(CLI::IsMember({"auto", "laplace", "barycentric", "tutte", "multilevel"}))->capture_default_str();
   c->add_option("--solver", pa.solver, "optimization back-end (see `spheremorph solvers`)")->capture_default_str();
   c->add_option("--constraints", pa.constraints, "per-face: one det >= eps per face; paper: three (the paper's |C|)")
       ->check(CLI::IsMember({"per-face", "paper"}))->capture_default_str();

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "errors.hpp"
+#include "multilevel.hpp"
 
 #ifndef SM_GIT_REV
 #define SM_GIT_REV "unknown"
@@ -66,7 +67,7 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& req) {
 
   InitOptions init_options = req.init_options;
   init_options.laplace_min_det_fraction = req.eps_fraction;
-  run.init = initial_map(mesh, run.target, req.init, init_options);
+  run.init = compute_start(mesh, run.target, req.init, init_options, req.eps_fraction);
   run.time_init_s = since(t0);
   const auto t1 = Clock::now();
   if (!run.init.success) {

@@ -62,47 +62,101 @@ TriMesh from_openmesh(const OMesh& om) {
 
 }  // namespace
 
-DecimateResult decimate_to_vertices(const TriMesh& mesh, const DecimateOptions& options) {
-  const TopologyReport in = analyse_topology(mesh);
-  if (!in.accepted || in.genus != 0)
-    throw InputError("decimate: the input is not a closed, manifold, genus-0 mesh");
-  const int target = options.target_vertices;
-  if (target < 4 || target > mesh.num_vertices())
-    throw InputError("decimate: target_vertices " + std::to_string(target) + " is outside 4.." +
-                     std::to_string(mesh.num_vertices()));
+namespace {
 
-  OMesh om = to_openmesh(mesh);
+// Records every collapse the Decimater performs, in the input's vertex indices (a vertex
+// property: OpenMesh re-indexes at garbage collection between relaxation rounds).
+template <class MeshT>
+class ModRecordT : public OpenMesh::Decimater::ModBaseT<MeshT> {
+ public:
+  DECIMATING_MODULE(ModRecordT, MeshT, Record);
+  explicit ModRecordT(MeshT& mesh) : Base(mesh, true) {}
+  void set_output(OpenMesh::VPropHandleT<int> original, std::vector<Collapse>* out) {
+    original_ = original;
+    out_ = out;
+  }
+  void preprocess_collapse(const CollapseInfo& ci) override {
+    if (out_) out_->push_back({Base::mesh().property(original_, ci.v0), Base::mesh().property(original_, ci.v1)});
+  }
+
+ private:
+  OpenMesh::VPropHandleT<int> original_;
+  std::vector<Collapse>* out_ = nullptr;
+};
+
+// Decimates om in place to about target vertices (quadric priority, flip and aspect guards,
+// relaxed when they block); om is garbage-collected at the end. Returns the collapse count.
+int run_decimater(OMesh& om, int target, int tolerance, const DecimateOptions& options, int* relaxations,
+                  std::vector<Collapse>* record) {
   om.request_vertex_status();
   om.request_edge_status();
   om.request_face_status();
   om.request_face_normals();
   om.update_face_normals();
+  OpenMesh::VPropHandleT<int> original;
+  om.add_property(original);
+  for (const auto v : om.vertices()) om.property(original, v) = v.idx();
 
   using Decimater = OpenMesh::Decimater::DecimaterT<OMesh>;
-  DecimateResult res;
+  int collapses = 0;
   double max_dev = options.max_normal_deviation_deg, max_aspect = options.max_aspect_ratio;
-  const int tol = static_cast<int>(std::floor(options.tolerance_fraction * target));
   for (int attempt = 0; attempt < 6; ++attempt) {
     Decimater dec(om);
     OpenMesh::Decimater::ModQuadricT<OMesh>::Handle quadric;
     OpenMesh::Decimater::ModNormalFlippingT<OMesh>::Handle flip;
     OpenMesh::Decimater::ModAspectRatioT<OMesh>::Handle aspect;
+    ModRecordT<OMesh>::Handle rec;
     dec.add(quadric);
+    dec.module(quadric).unset_max_err();  // the target count, not an error bound, stops it
     dec.add(flip);
     dec.add(aspect);
-    dec.module(quadric).unset_max_err();  // the target count, not an error bound, stops it
+    dec.add(rec);
     dec.module(flip).set_max_normal_deviation(max_dev);
     dec.module(aspect).set_aspect_ratio(static_cast<float>(max_aspect));
     dec.module(aspect).set_binary(true);
+    dec.module(rec).set_output(original, record);
     if (!dec.initialize()) throw InputError("decimate: OpenMesh's Decimater could not be initialised");
-    res.collapses += static_cast<int>(dec.decimate_to(static_cast<size_t>(target)));
+    collapses += static_cast<int>(dec.decimate_to(static_cast<size_t>(target)));
     om.garbage_collection();
-    if (static_cast<int>(om.n_vertices()) <= target + tol) break;
+    if (static_cast<int>(om.n_vertices()) <= target + tolerance) break;
     // Blocked by the guards: relax them and go on from where it stopped.
-    ++res.guard_relaxations;
+    if (relaxations) ++*relaxations;
     max_dev = std::min(170.0, 1.5 * max_dev);
     max_aspect *= 2.0;
   }
+  om.remove_property(original);
+  return collapses;
+}
+
+void check_decimation_input(const TriMesh& mesh, int target) {
+  const TopologyReport in = analyse_topology(mesh);
+  if (!in.accepted || in.genus != 0)
+    throw InputError("decimate: the input is not a closed, manifold, genus-0 mesh");
+  if (target < 4 || target > mesh.num_vertices())
+    throw InputError("decimate: target_vertices " + std::to_string(target) + " is outside 4.." +
+                     std::to_string(mesh.num_vertices()));
+}
+
+}  // namespace
+
+std::vector<Collapse> collapse_sequence(const TriMesh& mesh, const DecimateOptions& options, int* guard_relaxations) {
+  check_decimation_input(mesh, options.target_vertices);
+  OMesh om = to_openmesh(mesh);
+  std::vector<Collapse> record;
+  record.reserve(static_cast<size_t>(mesh.num_vertices() - options.target_vertices));
+  int relaxations = 0;
+  run_decimater(om, options.target_vertices, 0, options, &relaxations, &record);
+  if (guard_relaxations) *guard_relaxations = relaxations;
+  return record;
+}
+
+DecimateResult decimate_to_vertices(const TriMesh& mesh, const DecimateOptions& options) {
+  const int target = options.target_vertices;
+  check_decimation_input(mesh, target);
+  OMesh om = to_openmesh(mesh);
+  DecimateResult res;
+  const int tol = static_cast<int>(std::floor(options.tolerance_fraction * target));
+  res.collapses = run_decimater(om, target, tol, options, &res.guard_relaxations, nullptr);
 
   res.mesh = from_openmesh(om);
   res.topology = analyse_topology(res.mesh);

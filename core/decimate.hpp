@@ -3,6 +3,7 @@
 // (quadric error priority, guarded against normal flips and slivers), for reproducing the
 // paper's LOD series (Tables 1-2) from one fine mesh.
 #include <string>
+#include <vector>
 
 #include "mesh.hpp"
 #include "topology.hpp"
@@ -27,5 +28,21 @@ struct DecimateResult {
 /// input is not accepted by analyse_topology, when the target is out of range, or when the result
 /// is not within tolerance_fraction of the target or is not closed, manifold and genus 0.
 DecimateResult decimate_to_vertices(const TriMesh& mesh, const DecimateOptions& options);
+
+/// One halfedge collapse: vertex `removed` is merged into vertex `kept` (indices of the input
+/// mesh). Every face that held both disappears; every other face of `removed` gets `kept` instead.
+struct Collapse {
+  int removed = 0;
+  int kept = 0;
+};
+
+/// The collapses decimate_to_vertices performs (same priority, guards and relaxation), in order,
+/// in the input's vertex indices, without the tolerance requirement: decimation stops at the
+/// target or where the relaxed guards block it. Replaying them on the input's faces (each face's
+/// vertices mapped through the chain of collapses) gives every intermediate mesh; undoing them
+/// in reverse order is a progressive mesh (Hoppe 1996). Throws InputError like
+/// decimate_to_vertices for an unaccepted input or a target outside 4..|V|.
+std::vector<Collapse> collapse_sequence(const TriMesh& mesh, const DecimateOptions& options,
+                                        int* guard_relaxations = nullptr);
 
 }  // namespace sm

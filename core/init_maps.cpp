@@ -29,6 +29,7 @@ const char* to_string(InitMethod m) {
     case InitMethod::Laplace: return "laplace";
     case InitMethod::Barycentric: return "barycentric";
     case InitMethod::Tutte: return "tutte";
+    case InitMethod::Multilevel: return "multilevel";
   }
   return "unknown";
 }
@@ -38,8 +39,9 @@ InitMethod parse_init_method(const std::string& s) {
   if (s == "laplace") return InitMethod::Laplace;
   if (s == "barycentric") return InitMethod::Barycentric;
   if (s == "tutte") return InitMethod::Tutte;
+  if (s == "multilevel") return InitMethod::Multilevel;
   throw std::invalid_argument("unknown initial map method '" + s +
-                              "' (expected auto, laplace, barycentric or tutte)");
+                              "' (expected auto, laplace, barycentric, tutte or multilevel)");
 }
 
 namespace {
@@ -1094,6 +1096,9 @@ InitResult initial_map(const TriMesh& mesh, const Points& target, InitMethod met
     case InitMethod::Tutte: return tutte_init(mesh, target, options);
     case InitMethod::Barycentric: return barycentric_init(mesh, target, options);
     case InitMethod::Auto: break;
+    case InitMethod::Multilevel:
+      throw std::invalid_argument("initial_map: the multilevel start needs a back-end (sm::multilevel_init, "
+                                  "solvers/multilevel)");
   }
   const auto t0 = Clock::now();
   InitResult lap = laplace_init(mesh, target, options);

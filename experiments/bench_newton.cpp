@@ -1,7 +1,7 @@
 // bench_newton: the native barrier-Newton back-end measured side by side with other back-ends
 // (default: Ipopt) from the same start, in one process, on the same machine.
 //
-//   bench_newton [--solvers newton,ipopt] [--init auto] [--local-unfold] [--time-limit S] [--ipopt-time-limit S]
+//   bench_newton [--solvers newton,ipopt] [--init auto|multilevel|...] [--local-unfold] [--time-limit S] [--ipopt-time-limit S]
 //                [--opt KEY=VALUE]... [--ipopt-opt KEY=VALUE]... [--repeats N] [--out FILE.json] MESH...
 //
 // --local-unfold: the start is unfold_locally(init's map) (core/init_maps.hpp): v^0 kept wherever it
@@ -29,6 +29,7 @@
 #include "errors.hpp"
 #include "init_maps.hpp"
 #include "mesh.hpp"
+#include "multilevel.hpp"
 #include "pipeline.hpp"
 #include "problem.hpp"
 #include "shapes.hpp"
@@ -144,7 +145,7 @@ int main(int argc, char** argv) {
     const Points target = central_projection(mesh, surface_centroid(mesh));
     SphereProblem problem(mesh.F, target, kDefaultEpsFraction);
     const auto ti = Clock::now();
-    InitResult start = initial_map(mesh, target, parse_init_method(init));
+    InitResult start = compute_start(mesh, target, parse_init_method(init), InitOptions{}, kDefaultEpsFraction);
     std::string unfold_message;
     if (local_unfold && start.success) {
       InitResult lu = unfold_locally(mesh, target, start.X);
@@ -187,6 +188,7 @@ int main(int argc, char** argv) {
         j["vertices"] = mesh.num_vertices();
         j["faces"] = mesh.num_faces();
         j["init"] = to_string(start.method);
+        j["init_message"] = start.message;
         j["time_init_s"] = t_init;
         j["local_unfold"] = local_unfold ? unfold_message : "off";
         j["start_objective"] = s.initial_objective;

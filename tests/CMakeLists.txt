@@ -21,6 +21,7 @@ sm_unit_test(test_init_maps_shared SOURCES test_init_maps_shared.cpp LIBS sm_par
 sm_unit_test(test_newton SOURCES test_newton.cpp LIBS sm_solvers)
 sm_unit_test(test_conformance SOURCES test_conformance.cpp LIBS sm_solvers)
 sm_unit_test(test_backend_options SOURCES test_backend_options.cpp LIBS sm_solver_api)
+sm_unit_test(test_multilevel SOURCES test_multilevel.cpp LIBS sm_multilevel)
 
 # Morph renderer (OSMesa frames, GIF, glTF); reads its outputs back with libpng and tinygltf.
 sm_unit_test(test_render SOURCES test_render.cpp LIBS sm_render PNG::PNG TinyGLTF::TinyGLTF)

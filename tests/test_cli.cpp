@@ -130,3 +130,19 @@ TEST_F(Cli, SolverOptionReachesTheBackEnd) {
 }
 
 }  // namespace
+
+TEST_F(Cli, MultilevelStartIsSolvedFromAndRecorded) {
+  // About 2600 vertices: above 2 x the default coarse size (1000), so the coarse-to-fine start is built.
+  write_mesh(p("tube_fine.obj"), shapes::bent_tube(130, 20, 8.0, 0.3, 4.0));
+  ASSERT_EQ(run("param " + p("tube_fine.obj") + " -o " + p("m.obj") + " --solver newton --init multilevel --stats " +
+                p("m.json")),
+            0)
+      << out_;
+  EXPECT_EQ(run("check " + p("tube_fine.obj") + " " + p("m.obj")), 0) << out_;
+  std::ifstream in(p("m.json"));
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["init_requested"], "multilevel");
+  EXPECT_EQ(j["init"], "multilevel") << j["init_message"];
+  EXPECT_EQ(j["init_valid"], true);
+  EXPECT_EQ(j["valid"], true);
+}

@@ -1,0 +1,63 @@
+#pragma once
+// Coarse-to-fine start ("--init multilevel"): a valid spherical map that is already close to the
+// optimum of eq. 8, built by solving the problem on a decimated mesh and re-inserting the removed
+// vertices level by level (a progressive mesh, after Praun & Hoppe 2003's spherical
+// parametrization), each insertion keeping the map valid:
+//  1. decimate with OpenMesh (sm::collapse_sequence: quadric priority, flip/aspect guards) to
+//     about coarse_vertices;
+//  2. start the coarse mesh with the auto map (laplace, or tutte) and solve it with the level
+//     back-end (eq. 8-10 on the coarse faces, targets = the fine targets of the kept vertices);
+//  3. undo the collapses in reverse order. A vertex r split off vertex k is placed inside the
+//     kernel of its ring (the spherical polygon where every face around r is positively
+//     oriented: since det(p, b, c) = p . (b x c), the kernel is a convex cone), at the analytic
+//     centre of that kernel (a few damped Newton steps on sum_f log det_f, from a point next to
+//     k that is strictly inside by construction: the faces around r then copy the valid faces
+//     around k, and the two re-created faces open up on the side where they are positive);
+//     after each insertion the map is valid again, in floating point and by the exact predicate;
+//  4. every level_ratio x more vertices the map is re-optimised by the level back-end for at most
+//     level_max_iterations steps; the finest level (the input mesh) is not solved here: that is
+//     the job of the back-end the caller chose, from this start.
+// Small meshes (at most 2 x coarse_vertices) get the auto start unchanged.
+#include <string>
+
+#include "init_maps.hpp"
+#include "mesh.hpp"
+#include "problem.hpp"
+
+namespace sm {
+
+struct MultilevelOptions {
+  int coarse_vertices = 1000;      ///< |V| of the coarsest mesh (decimation target)
+  double level_ratio = 4.0;        ///< |V| of consecutive levels differs by about this factor (> 1)
+  std::string backend = "newton";  ///< back-end that solves the coarse and intermediate levels
+  double coarse_tolerance = 1e-4;  ///< tolerance of the coarse solve
+  int coarse_max_iterations = 150;
+  double level_tolerance = 1e-4;   ///< tolerance of the intermediate solves
+  int level_max_iterations = 40;
+  double eps_fraction = kDefaultEpsFraction;  ///< of eq. 10, as in the problem to be solved
+  /// The coarser levels are solved with eps_fraction x this: a coarse face at its bound is split
+  /// into about |F| / |F_level| finer faces, which then start above the finer bound.
+  double level_eps_factor = 4.0;
+  /// Weight of the target in the placement of a re-inserted vertex (and in the sweeps), relative
+  /// to the kernel's barrier: pull = target_pull x |V_level| / (4 pi), i.e. per unit of the
+  /// squared mean edge length; 0 places every vertex at the analytic centre of its kernel.
+  double target_pull = 1.0;
+  int centring_sweeps = 3;         ///< Gauss-Seidel centring passes over the re-inserted vertices and
+                                   ///< the vertices they split from, after each level's insertions
+  InitOptions coarse_init;         ///< options of the auto start of the coarsest mesh
+};
+
+/// Coarse-to-fine start for mesh (closed, manifold, genus 0, outward oriented) with targets
+/// target (#V x 3 unit vectors, eq. 7). method = Multilevel; success = the certificate holds.
+/// iterations = back-end iterations over all levels; message describes the levels. When a step
+/// fails (coarse start not valid, a level solve with an invalid end) the auto start of the whole
+/// mesh is returned instead, and message says why. Throws std::invalid_argument for bad sizes or
+/// options, InputError for a mesh the decimation does not accept.
+InitResult multilevel_init(const TriMesh& mesh, const Points& target, const MultilevelOptions& options = {});
+
+/// Any start: multilevel_init for InitMethod::Multilevel (eps_fraction and init options taken
+/// over), initial_map otherwise.
+InitResult compute_start(const TriMesh& mesh, const Points& target, InitMethod method, const InitOptions& init,
+                         double eps_fraction);
+
+}  // namespace sm

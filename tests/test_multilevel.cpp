@@ -1,0 +1,130 @@
+// Coarse-to-fine start (solvers/multilevel) and the collapse sequence it is built on
+// (core/decimate.hpp): the recorded collapses replay to a closed genus-0 mesh of the target size,
+// and the multilevel start is a certified valid map that a back-end solves from.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <set>
+#include <stdexcept>
+
+#include "certificate.hpp"
+#include "decimate.hpp"
+#include "errors.hpp"
+#include "mesh.hpp"
+#include "multilevel.hpp"
+#include "shapes.hpp"
+#include "solver.hpp"
+#include "topology.hpp"
+
+namespace sm {
+namespace {
+
+TriMesh tube() { return shapes::bent_tube(90, 20, 8.0, 0.3, 4.0); }  // v^0 folds: a non-trivial start is needed
+
+Points target_of(const TriMesh& m) { return central_projection(m, surface_centroid(m)); }
+
+TEST(CollapseSequence, ReplaysToAClosedGenusZeroMeshOfTheTargetSize) {
+  const TriMesh m = tube();
+  DecimateOptions o;
+  o.target_vertices = 150;
+  const std::vector<Collapse> seq = collapse_sequence(m, o);
+  ASSERT_EQ(static_cast<int>(seq.size()), m.num_vertices() - 150);
+  // Replay: every vertex mapped through the chain of collapses; faces that degenerate disappear.
+  std::vector<int> rep(static_cast<size_t>(m.num_vertices()));
+  for (int v = 0; v < m.num_vertices(); ++v) rep[v] = v;
+  std::set<int> removed;
+  for (const Collapse& c : seq) {
+    EXPECT_TRUE(removed.insert(c.removed).second) << "vertex " << c.removed << " removed twice";
+    EXPECT_EQ(removed.count(c.kept), 0u) << "collapse into the removed vertex " << c.kept;
+    rep[c.removed] = c.kept;
+  }
+  auto find = [&](int v) {
+    while (rep[v] != v) v = rep[v];
+    return v;
+  };
+  std::vector<int> index(static_cast<size_t>(m.num_vertices()), -1);
+  TriMesh coarse;
+  int nv = 0;
+  for (int v = 0; v < m.num_vertices(); ++v)
+    if (find(v) == v) index[v] = nv++;
+  ASSERT_EQ(nv, 150);
+  coarse.V.resize(nv, 3);
+  for (int v = 0; v < m.num_vertices(); ++v)
+    if (index[v] >= 0) coarse.V.row(index[v]) = m.V.row(v);
+  std::vector<std::array<int, 3>> faces;
+  for (int f = 0; f < m.num_faces(); ++f) {
+    const int a = find(m.F(f, 0)), b = find(m.F(f, 1)), c = find(m.F(f, 2));
+    if (a != b && b != c && a != c) faces.push_back({index[a], index[b], index[c]});
+  }
+  coarse.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  for (size_t f = 0; f < faces.size(); ++f)
+    for (int k = 0; k < 3; ++k) coarse.F(static_cast<Eigen::Index>(f), k) = faces[f][k];
+  EXPECT_EQ(coarse.num_faces(), 2 * 150 - 4);
+  const TopologyReport t = analyse_topology(coarse);
+  EXPECT_TRUE(t.accepted);
+  EXPECT_EQ(t.genus, 0);
+}
+
+TEST(CollapseSequence, RefusesATargetOutOfRange) {
+  DecimateOptions o;
+  o.target_vertices = 3;
+  EXPECT_THROW(collapse_sequence(shapes::octahedron(), o), InputError);
+  o.target_vertices = 7;
+  EXPECT_THROW(collapse_sequence(shapes::octahedron(), o), InputError);
+}
+
+TEST(Multilevel, StartIsCertifiedAndNewtonSolvesFromIt) {
+  const TriMesh m = tube();
+  const Points target = target_of(m);
+  MultilevelOptions o;
+  o.coarse_vertices = 150;
+  o.level_ratio = 3;
+  const InitResult r = multilevel_init(m, target, o);
+  ASSERT_TRUE(r.success) << r.message;
+  EXPECT_EQ(r.method, InitMethod::Multilevel) << r.message;
+  EXPECT_TRUE(certify_sphere_map(m.F, r.X).valid);
+  EXPECT_NE(r.message.find("->"), std::string::npos) << r.message;
+  EXPECT_GT(r.iterations, 0);
+
+  SphereProblem problem(m.F, target, o.eps_fraction);
+  auto newton = create_backend("newton");
+  ASSERT_TRUE(newton);
+  const SolverSummary s = newton->solve(problem, r.X, SolverOptions{});
+  EXPECT_TRUE(s.status == SolveStatus::Converged || s.status == SolveStatus::Acceptable) << s.message;
+  EXPECT_EQ(s.end_state, EndState::FinalIterate);
+  EXPECT_TRUE(s.certificate.valid);
+  // Close to the optimum already: the start's objective is within a small factor of the end's,
+  // unlike the Tutte start of this shape.
+  const InitResult tutte = initial_map(m, target, InitMethod::Tutte);
+  ASSERT_TRUE(tutte.success);
+  EXPECT_LT(problem.objective(r.X.data()), problem.objective(tutte.X.data()));
+  EXPECT_LT(problem.objective(r.X.data()), 5 * s.final_objective + 1e-9);
+}
+
+TEST(Multilevel, SmallMeshGetsTheAutoStart) {
+  const TriMesh m = tube();
+  MultilevelOptions o;
+  o.coarse_vertices = m.num_vertices();
+  const InitResult r = multilevel_init(m, target_of(m), o);
+  EXPECT_TRUE(r.success);
+  EXPECT_NE(r.method, InitMethod::Multilevel);
+  EXPECT_NE(r.message.find("auto start used"), std::string::npos) << r.message;
+}
+
+TEST(Multilevel, RefusesBadOptionsAndSizes) {
+  const TriMesh m = tube();
+  const Points target = target_of(m);
+  MultilevelOptions o;
+  o.level_ratio = 1;
+  EXPECT_THROW(multilevel_init(m, target, o), std::invalid_argument);
+  o = {};
+  o.backend = "no-such-solver";
+  EXPECT_THROW(multilevel_init(m, target, o), std::invalid_argument);
+  o = {};
+  EXPECT_THROW(multilevel_init(m, target.topRows(10), o), std::invalid_argument);
+  EXPECT_THROW(initial_map(m, target, InitMethod::Multilevel), std::invalid_argument);
+  EXPECT_EQ(parse_init_method("multilevel"), InitMethod::Multilevel);
+}
+
+}  // namespace
+}  // namespace sm
