@@ -127,6 +127,7 @@ struct ParamArgs {
   int max_iter = 3000;
   int laplace_max_iter = InitOptions{}.laplace_max_iterations;
   std::vector<std::string> ipopt_options, solver_options;
+  std::string start;  // param --start FILE
   bool quiet = false;
 };
 
@@ -192,6 +193,10 @@ int cmd_param(const ParamArgs& a) {
   if (lm.reoriented_faces > 0 && !a.quiet)
     std::cerr << "spheremorph: " << a.input << ": " << lm.reoriented_faces
               << " face(s) re-oriented for a consistent outward orientation\n";
+  if (!a.start.empty()) {
+    req.start = read_sphere_map(a.start, lm.mesh, a.input);
+    req.start_source = a.start;
+  }
   ParamRun run = run_param(lm.mesh, req);
   progress.done();
 
@@ -271,6 +276,9 @@ int main(int argc, char** argv) {
   param->add_option("-o,--output", pa.output, "output sphere map (.obj .off .ply): IN's vertex order and faces")->required();
   add_param_options(param, pa);
   param->add_option("--stats", pa.stats, "write the run record (JSON)");
+  param->add_option("--start", pa.start,
+                    "start from this certified spherical map of IN (as `param -o` writes it) instead of an initial map")
+      ->excludes(param->get_option("--init"));
   param->footer(kExitCodes);
 
   std::string check_in, check_sphere;

@@ -67,7 +67,19 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& req) {
 
   InitOptions init_options = req.init_options;
   init_options.laplace_min_det_fraction = req.eps_fraction;
-  run.init = compute_start(mesh, run.target, req.init, init_options, req.eps_fraction);
+  if (req.start.rows() > 0) {
+    if (req.start.rows() != mesh.num_vertices())
+      throw std::invalid_argument("the given start has " + std::to_string(req.start.rows()) + " rows, the mesh " +
+                                  std::to_string(mesh.num_vertices()) + " vertices");
+    run.init.method = InitMethod::Given;
+    run.init.X = req.start;
+    run.init.certificate = certify_sphere_map(mesh.F, run.init.X);
+    run.init.success = run.init.certificate.valid;
+    run.init.message = "start read from " + req.start_source +
+                       (run.init.success ? "" : ": not a certified-valid map (" + run.init.certificate.report() + ")");
+  } else {
+    run.init = compute_start(mesh, run.target, req.init, init_options, req.eps_fraction);
+  }
   run.time_init_s = since(t0);
   const auto t1 = Clock::now();
   if (!run.init.success) {
@@ -124,7 +136,8 @@ nlohmann::json param_stats(const LoadedMesh& in, const std::string& input_path, 
   j["reoriented_faces"] = in.reoriented_faces;
   j["polygons_triangulated"] = in.read.polygons_triangulated;
   j["centre"] = {run.centre.x(), run.centre.y(), run.centre.z()};
-  j["init_requested"] = to_string(req.init);
+  j["init_requested"] = req.start.rows() > 0 ? "given" : to_string(req.init);
+  if (req.start.rows() > 0) j["start_file"] = req.start_source;
   j["init"] = to_string(run.init.method);
   j["init_valid"] = run.init.success;
   j["init_iterations"] = run.init.iterations;

@@ -17,6 +17,10 @@ struct ParamRequest {
   double eps_fraction = kDefaultEpsFraction;
   InitOptions init_options;
   SolverOptions solver_options;
+  /// A start map given by the caller (#V x 3; empty: compute one with init). Used as it is; a
+  /// start that is not certified valid is reported as InvalidStart like a failed initial map.
+  Points start;
+  std::string start_source;  ///< where start came from (for messages and the stats record)
 };
 
 struct ParamRun {

@@ -30,6 +30,7 @@ const char* to_string(InitMethod m) {
     case InitMethod::Barycentric: return "barycentric";
     case InitMethod::Tutte: return "tutte";
     case InitMethod::Multilevel: return "multilevel";
+    case InitMethod::Given: return "given";
   }
   return "unknown";
 }
@@ -1099,6 +1100,8 @@ InitResult initial_map(const TriMesh& mesh, const Points& target, InitMethod met
     case InitMethod::Multilevel:
       throw std::invalid_argument("initial_map: the multilevel start needs a back-end (sm::multilevel_init, "
                                   "solvers/multilevel)");
+    case InitMethod::Given:
+      throw std::invalid_argument("initial_map: a given start is not computed");
   }
   const auto t0 = Clock::now();
   InitResult lap = laplace_init(mesh, target, options);

@@ -13,6 +13,7 @@
 //  - auto: laplace, falling back to tutte when laplace does not unfold.
 //  - multilevel: coarse-to-fine (solve a decimated mesh, re-insert vertices validly); it needs a
 //    back-end, so it lives in solvers/multilevel (sm::multilevel_init), not in initial_map.
+//  - given: a map supplied by the caller (`param --start FILE`); only named here, for records.
 // barycentric and tutte results are rotated (best rotation, Kabsch) onto the target v^0, which
 // does not change their validity.
 #include <string>
@@ -22,7 +23,7 @@
 
 namespace sm {
 
-enum class InitMethod { Auto, Laplace, Barycentric, Tutte, Multilevel };
+enum class InitMethod { Auto, Laplace, Barycentric, Tutte, Multilevel, Given };
 const char* to_string(InitMethod m);
 /// Parses "auto", "laplace", "barycentric", "tutte", "multilevel"; throws std::invalid_argument otherwise.
 InitMethod parse_init_method(const std::string& s);
@@ -47,7 +48,7 @@ struct InitResult {
 };
 
 /// Computes the initial map. target: v^0 (#V x 3, unit vectors, eq. 7); mesh must be closed,
-/// manifold, connected, genus 0, outward oriented. Throws std::invalid_argument for Multilevel.
+/// manifold, connected, genus 0, outward oriented. Throws std::invalid_argument for Multilevel and Given.
 InitResult initial_map(const TriMesh& mesh, const Points& target, InitMethod method, const InitOptions& options = {});
 
 InitResult barycentric_init(const TriMesh& mesh, const Points& target, const InitOptions& options = {});

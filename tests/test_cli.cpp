@@ -146,3 +146,26 @@ TEST_F(Cli, MultilevelStartIsSolvedFromAndRecorded) {
   EXPECT_EQ(j["init_valid"], true);
   EXPECT_EQ(j["valid"], true);
 }
+
+TEST_F(Cli, StartFromAGivenMap) {
+  ASSERT_EQ(run("param " + p("tube.obj") + " -o " + p("s.obj") + " --solver newton"), 0) << out_;
+  // Ipopt polishing newton's end point: the given map is the start, recorded as such.
+  ASSERT_EQ(run("param " + p("tube.obj") + " -o " + p("t.obj") + " --start " + p("s.obj") + " --stats " + p("t.json")), 0)
+      << out_;
+  std::ifstream in(p("t.json"));
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["init_requested"], "given");
+  EXPECT_EQ(j["init"], "given");
+  EXPECT_EQ(j["start_file"], p("s.obj"));
+  EXPECT_EQ(j["valid"], true);
+  // --start and --init together: usage error; a map of another mesh, or a folded one: bad input.
+  EXPECT_EQ(run("param " + p("tube.obj") + " -o " + p("u.obj") + " --start " + p("s.obj") + " --init tutte"), 1) << out_;
+  EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("u.obj") + " --start " + p("s.obj")), 2) << out_;
+  EXPECT_NE(out_.find("vertices"), std::string::npos) << out_;
+  TriMesh folded = read_mesh(p("tube.obj"));  // v^0 of the bent tube is folded
+  folded.V = central_projection(folded, surface_centroid(folded));
+  write_mesh(p("folded.obj"), folded);
+  EXPECT_EQ(run("param " + p("tube.obj") + " -o " + p("u.obj") + " --start " + p("folded.obj")), 3) << out_;
+  EXPECT_NE(out_.find("not a certified-valid map"), std::string::npos) << out_;
+  EXPECT_FALSE(fs::exists(p("u.obj")));
+}

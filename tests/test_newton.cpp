@@ -262,13 +262,19 @@ TEST(Newton, ActiveConstraintsConvergeValidAndMatchIpopt) {
 
   auto ipopt = create_backend("ipopt");
   if (!ipopt) GTEST_SKIP() << "ipopt not compiled in";
-  // Ipopt's objective carries a bias of about (active constraints) x (its final mu ~ tol / 10);
-  // with f ~ 5e-3 that is ~1e-3 relative at tol = 1e-6, so compare at a tight tolerance.
-  SolverOptions oi;
-  oi.tolerance = 1e-10;
-  SolverSummary si = ipopt->solve(p, c.start, oi);
+  // Both objectives carry a barrier bias of about (active constraints) x (final mu); with f ~ 5e-3
+  // that is ~1e-3 relative at tol = 1e-6 (newton's gap bound m mu <= tol (1 + |f|) is then
+  // nearly absolute), so compare both at tight tolerances: the 1e-5 relative.
+  SolverOptions tight;
+  tight.tolerance = 1e-10;
+  SolverSummary si = ipopt->solve(p, c.start, tight);
   ASSERT_EQ(si.status, SolveStatus::Converged) << si.message;
-  EXPECT_NEAR(s.final_objective, si.final_objective, 1e-4 * std::abs(si.final_objective));
+  SolverSummary st = create_backend("newton")->solve(p, c.start, tight);
+  EXPECT_TRUE(st.status == SolveStatus::Converged || st.status == SolveStatus::Acceptable) << st.message;
+  EXPECT_TRUE(st.certificate.valid);
+  EXPECT_NEAR(st.final_objective, si.final_objective, 1e-5 * std::abs(si.final_objective));
+  // at the default tolerance the bias is within the gap bound
+  EXPECT_NEAR(s.final_objective, si.final_objective, 2e-6);
 }
 
 // The Paper mode (three identical rows per face) and the linear objective form state the same

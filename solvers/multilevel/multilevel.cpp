@@ -7,6 +7,8 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <sstream>
 #include <stdexcept>
 #include <utility>
@@ -265,6 +267,17 @@ void centring_sweeps(const Faces& F, const std::vector<int>& movable, int sweeps
     }
 }
 
+// min_f det_f x |F| / (8 pi) (the scaled det eq. 10 bounds) and objective eq. 8 of a level map,
+// for SM_MULTILEVEL_DEBUG.
+void print_level(const char* what, const Faces& F, const Points& X, const Points& target) {
+  double md = HUGE_VAL, f = 0;
+  for (int i = 0; i < F.rows(); ++i)
+    md = std::min(md, det3(X.row(F(i, 0)).data(), X.row(F(i, 1)).data(), X.row(F(i, 2)).data()));
+  for (int i = 0; i < X.rows(); ++i) f += 1 - X.row(i).dot(target.row(i));
+  std::fprintf(stderr, "multilevel: %-14s |V| %7d  min scaled det %.3e  objective %.6f\n", what,
+               static_cast<int>(X.rows()), md * static_cast<double>(F.rows()) / (8 * M_PI), f);
+}
+
 Points gather(const Points& X, const std::vector<int>& rows) {
   Points out(static_cast<Eigen::Index>(rows.size()), 3);
   for (size_t i = 0; i < rows.size(); ++i) out.row(static_cast<Eigen::Index>(i)) = X.row(rows[i]);
@@ -316,6 +329,7 @@ InitResult multilevel_init(const TriMesh& mesh, const Points& target, const Mult
   int relaxations = 0;
   ProgressiveMesh pm(mesh, collapse_sequence(mesh, dopt, &relaxations));
 
+  const bool debug = std::getenv("SM_MULTILEVEL_DEBUG") != nullptr;
   std::ostringstream msg;
   msg << "multilevel: ";
   int iterations = 0;
@@ -337,6 +351,7 @@ InitResult multilevel_init(const TriMesh& mesh, const Points& target, const Mult
     const Points Xc = solve_level(*backend, F, coarse_target, ci.X, level_eps, options.coarse_tolerance,
                                   options.coarse_max_iterations, iterations, status);
     for (size_t i = 0; i < verts.size(); ++i) P.row(verts[i]) = Xc.row(static_cast<Eigen::Index>(i));
+    if (debug) print_level("coarse solved", F, Xc, coarse_target);
     msg << verts.size() << " V (" << to_string(ci.method) << " start, " << options.backend << " " << status << ")";
 
     // Finer levels.
@@ -360,11 +375,15 @@ InitResult multilevel_init(const TriMesh& mesh, const Points& target, const Mult
       for (size_t i = 0; i < verts.size(); ++i)
         if (touched[verts[i]]) movable.push_back(static_cast<int>(i));
       const Points level_target = gather(target, verts);
+      if (debug) print_level("inserted", F, Xl, level_target);
       centring_sweeps(F, movable, options.centring_sweeps, level_target,
                       options.target_pull * static_cast<double>(verts.size()) / (4 * M_PI), Xl);
-      if (pm.steps_left() > 0)  // the input mesh itself is left to the caller's back-end
+      if (debug) print_level("swept", F, Xl, level_target);
+      if (pm.steps_left() > 0) {  // the input mesh itself is left to the caller's back-end
         Xl = solve_level(*backend, F, level_target, Xl, level_eps, options.level_tolerance,
                          options.level_max_iterations, iterations, status);
+        if (debug) print_level("solved", F, Xl, level_target);
+      }
       for (size_t i = 0; i < verts.size(); ++i) P.row(verts[i]) = Xl.row(static_cast<Eigen::Index>(i));
       if (pm.steps_left() > 0) msg << " -> " << verts.size() << " V (" << status << ")";
     }

@@ -18,6 +18,8 @@
 //     level_max_iterations steps; the finest level (the input mesh) is not solved here: that is
 //     the job of the back-end the caller chose, from this start.
 // Small meshes (at most 2 x coarse_vertices) get the auto start unchanged.
+// SM_MULTILEVEL_DEBUG=1 prints each level's min scaled det and objective (after insertion, after
+// the centring sweeps, after the level solve) to stderr.
 #include <string>
 
 #include "init_maps.hpp"
