@@ -23,6 +23,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 using Vec3 = Eigen::Vector3d;
+using Tri = std::array<int, 3>;
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
@@ -74,7 +75,7 @@ class ProgressiveMesh {
   int steps_left() const { return undone_; }
   int active_count() const { return active_count_; }
   bool active(int v) const { return active_[v] != 0; }
-  const std::array<int, 3>& face(int f) const { return cur_[f]; }
+  const Tri& face(int f) const { return cur_[f]; }
   bool alive(int f) const { return alive_[f] != 0; }
   int num_faces() const { return static_cast<int>(cur_.size()); }
   const Collapse& next() const { return seq_[undone_ - 1]; }
@@ -99,7 +100,7 @@ class ProgressiveMesh {
 
  private:
   std::vector<Collapse> seq_;
-  std::vector<std::array<int, 3>> cur_;
+  std::vector<Tri> cur_;
   std::vector<char> alive_, active_;
   std::vector<std::pair<int, int>> changes_;  // (face, slot of the removed vertex or -1: face died)
   std::vector<size_t> offsets_;
@@ -108,16 +109,17 @@ class ProgressiveMesh {
 
 inline Vec3 row(const Points& X, int i) { return Vec3(X(i, 0), X(i, 1), X(i, 2)); }
 
-// Normal n_f of each face around vertex r, such that det_f = p . n_f when r is at p.
-std::vector<Vec3> ring_normals(const ProgressiveMesh& pm, const std::vector<int>& faces, int r, const Points& P) {
-  std::vector<Vec3> n;
-  n.reserve(faces.size());
-  for (const int f : faces) {
-    const auto& t = pm.face(f);
-    const int s = t[0] == r ? 0 : (t[1] == r ? 1 : 2);
-    n.push_back(row(P, t[(s + 1) % 3]).cross(row(P, t[(s + 2) % 3])));
-  }
-  return n;
+inline Tri face_of(const Faces& F, int f) { return {F(f, 0), F(f, 1), F(f, 2)}; }
+
+// The normal n of face t such that det_t = p . n when its vertex v is at p.
+inline Vec3 normal_opposite(const Tri& t, int v, const Points& X) {
+  const int s = t[0] == v ? 0 : (t[1] == v ? 1 : 2);
+  return row(X, t[(s + 1) % 3]).cross(row(X, t[(s + 2) % 3]));
+}
+
+// Face t positively oriented in X by the exact predicate (on the stored, normalised points).
+inline bool positive(const Tri& t, const Points& X) {
+  return orientation_sign(X.row(t[0]).data(), X.row(t[1]).data(), X.row(t[2]).data()) > 0;
 }
 
 double min_det(const std::vector<Vec3>& n, const Vec3& p) {
@@ -174,22 +176,15 @@ Vec3 centre_in_kernel(const std::vector<Vec3>& n, Vec3 p, int iterations, const 
   return p;
 }
 
-// Validity of the faces around r in the map P (exact predicate on the stored, normalised points).
-bool ring_valid(const ProgressiveMesh& pm, const std::vector<int>& faces, const Points& P) {
-  for (const int f : faces) {
-    const auto& t = pm.face(f);
-    if (orientation_sign(P.row(t[0]).data(), P.row(t[1]).data(), P.row(t[2]).data()) <= 0) return false;
-  }
-  return true;
-}
-
 // Places the re-inserted vertex c.removed (its faces: faces) inside the kernel of its ring and
 // centres it there; returns false if no valid position was found (only possible when the map
 // around c.kept was not valid).
 bool place_vertex(const ProgressiveMesh& pm, const Collapse& c, const std::vector<int>& faces, const Vec3& t,
                   double pull, Points& P) {
   const int r = c.removed;
-  const std::vector<Vec3> n = ring_normals(pm, faces, r, P);
+  std::vector<Vec3> n;
+  n.reserve(faces.size());
+  for (const int f : faces) n.push_back(normal_opposite(pm.face(f), r, P));
   const Vec3 pk = row(P, c.kept);
   // Candidate 1: the normalised sum of the unit face normals (the centre of a regular ring).
   Vec3 sum = Vec3::Zero();
@@ -216,7 +211,7 @@ bool place_vertex(const ProgressiveMesh& pm, const Collapse& c, const std::vecto
   }
   p = centre_in_kernel(n, p, 8, t, pull);
   P.row(r) = p.transpose();
-  return ring_valid(pm, faces, P);
+  return std::all_of(faces.begin(), faces.end(), [&](int f) { return positive(pm.face(f), P); });
 }
 
 // The active part of the progressive mesh as a compact mesh: faces, and the active vertices.
@@ -252,18 +247,12 @@ void centring_sweeps(const Faces& F, const std::vector<int>& movable, int sweeps
   for (int sweep = 0; sweep < sweeps; ++sweep)
     for (const int v : movable) {
       normals.clear();
-      for (const int f : vf[v]) {
-        const int s = F(f, 0) == v ? 0 : (F(f, 1) == v ? 1 : 2);
-        normals.push_back(row(X, F(f, (s + 1) % 3)).cross(row(X, F(f, (s + 2) % 3))));
-      }
+      for (const int f : vf[v]) normals.push_back(normal_opposite(face_of(F, f), v, X));
       const Vec3 old = row(X, v);
       if (!(min_det(normals, old) > 0)) continue;
       X.row(v) = centre_in_kernel(normals, old, 3, row(target, v), pull).transpose();
-      for (const int f : vf[v])
-        if (orientation_sign(X.row(F(f, 0)).data(), X.row(F(f, 1)).data(), X.row(F(f, 2)).data()) <= 0) {
-          X.row(v) = old.transpose();
-          break;
-        }
+      if (!std::all_of(vf[v].begin(), vf[v].end(), [&](int f) { return positive(face_of(F, f), X); }))
+        X.row(v) = old.transpose();
     }
 }
 
