@@ -60,10 +60,12 @@
 //    near their bounds (about 10% of the faces at the end) couple strongly. Strong vertices S: those
 //    of faces with a coupling entry > reduced_tol * sigma, and those with hf <= 0. Preconditioner
 //    M = [H_SS 0; 0 blockdiag(H_ii)] (same inertia correction delta as the full matrix; the
-//    Cholesky factor is of H_SS only, analysed afresh each step since S changes); conjugate
-//    gradients on the full shifted H to a relative residual pcg_tol. Since the dropped couplings
-//    are O(reduced_tol) relative to the diagonal, CG needs ~5-15 iterations (sparse products) and
-//    the step is the Newton step to pcg_tol: the iterates are those of the full factorization.
+//    Cholesky factor is of H_SS only, analysed again whenever S changed since the last step);
+//    conjugate gradients on the full shifted H to a relative residual pcg_tol. Since the dropped
+//    couplings are O(reduced_tol) relative to the diagonal, CG needs ~5-15 iterations (sparse
+//    products) and the step is the Newton step to pcg_tol (an inexact Newton step; pcg_tol 1e-6
+//    gives frog-9555 the same 95 steps and objective as 1e-10 with 732 instead of 1335 CG
+//    iterations, so 1e-6 is the default).
 //    Falls back to the full factorization when |S| > reduced_max_fraction |V| (at the first mu
 //    levels), on a non-positive curvature d^T H d in CG, or when CG does not converge.
 //    reduced_projected = on (default): the same for the PSD-projected steps of the first phase,
@@ -201,7 +203,7 @@ struct Options {
   double mu_init = 0, mu_init_factor = 1, mu_factor = 0.1, mu_power = 1, centering_tol = 1;
   double regularization = 1e-10, armijo = 1e-4, backtrack = 0.5, boundary_fraction = 0.9;
   double eps_start_fraction = 0.5;
-  double reduced_tol = 1, reduced_max_fraction = 0.7, pcg_tol = 1e-10;
+  double reduced_tol = 1, reduced_max_fraction = 0.7, pcg_tol = 1e-6;
   int pcg_max_iter = 100, projected_max_steps = 40, kkt_max_steps = 20;
   double kkt_tol = 1;
   int max_backtracks = 60, threads = 0, projected_levels = 1, predictor_steps = 1, eps_mu_boosts = 6;
@@ -260,7 +262,7 @@ Options parse_options(const SolverOptions& so, std::vector<std::pair<std::string
   o.eps_mu_boosts = static_cast<int>(r.integer("eps_mu_boosts", 6, 0, 100));
   o.reduced_tol = r.number("reduced_tol", 1, 0, 1e30);
   o.reduced_max_fraction = r.number("reduced_max_fraction", 0.7, 0, 1);
-  o.pcg_tol = r.number("pcg_tol", 1e-10, above(0), 1);
+  o.pcg_tol = r.number("pcg_tol", 1e-6, above(0), 1);
   o.pcg_max_iter = static_cast<int>(r.integer("pcg_max_iter", 100, 1, 100000));
   o.projected_max_steps = static_cast<int>(r.integer("projected_max_steps", 40, 0, 1000000000));
   o.kkt_tol = r.number("kkt_tol", 1, 0, 1e30);
@@ -364,7 +366,7 @@ class NewtonBackend : public Backend {
     auto derivatives = [&] {
       const auto td = Clock::now();
       newton::tangent_bases(x.data(), n, E.data());
-      model.derivatives(x.data(), E.data(), eps_w, false, gf.data(), gb.data(), hf.data(), hb.data());
+      model.derivatives(x.data(), E.data(), eps_w, false, gf.data(), gb.data(), hf.data(), nullptr);
       model.slacks(c.data());
       ++sum.hessian_evaluations, ++sum.jacobian_evaluations;
       t_deriv += std::chrono::duration<double>(Clock::now() - td).count();
@@ -481,7 +483,9 @@ class NewtonBackend : public Backend {
     // a non-positive curvature d^T H d, no convergence) falls back to the full factorization.
     std::unique_ptr<LinearSolver> ls_red;
     std::vector<double> coupling(m);
-    std::vector<int> sidx(n), hs_map;
+    std::vector<int> sidx(n), sidx_prev, hs_map;
+    bool hs_ready = false;  // Hs, hs_map and ls_red's analysis are those of sidx_prev
+    int reduced_analyses = 0;
     std::vector<std::array<double, 3>> winv(n);  // inverse 2x2 blocks of the weak vertices (a, b, c)
     SpMat Hs;
     int reduced_steps = 0, reduced_fallbacks = 0, pcg_iterations = 0;
@@ -509,26 +513,30 @@ class NewtonBackend : public Backend {
       for (int i = 0; i < n; ++i) sidx[i] = sidx[i] ? ns++ : -1;
       if (debug_) std::fprintf(stderr, "reduced: %d strong vertices\n", ns);
       if (ns > opt.reduced_max_fraction * n) return done(false);
-      // H_SS pattern: every stored entry of H between two strong vertices; hs_map[k] = position in H.
-      const int* outer = H.outerIndexPtr();
-      const int* inner = H.innerIndexPtr();
-      std::vector<Eigen::Triplet<double>> trip;
-      for (int j = 0; j < 2 * n; ++j) {
-        const int sj = sidx[j / 2];
-        if (sj < 0) continue;
-        for (int q = outer[j]; q < outer[j + 1]; ++q) {
-          const int si = sidx[inner[q] / 2];
-          if (si >= 0) trip.emplace_back(2 * si + inner[q] % 2, 2 * sj + j % 2, static_cast<double>(q));
+      // H_SS pattern: every stored entry of H between two strong vertices; hs_map[k] = position in
+      // H. Built and analysed again only when S changed since the last reduced solve.
+      if (!(hs_ready && sidx == sidx_prev)) {
+        const int* outer = H.outerIndexPtr();
+        const int* inner = H.innerIndexPtr();
+        std::vector<Eigen::Triplet<double>> trip;
+        for (int j = 0; j < 2 * n; ++j) {
+          const int sj = sidx[j / 2];
+          if (sj < 0) continue;
+          for (int q = outer[j]; q < outer[j + 1]; ++q) {
+            const int si = sidx[inner[q] / 2];
+            if (si >= 0) trip.emplace_back(2 * si + inner[q] % 2, 2 * sj + j % 2, static_cast<double>(q));
+          }
         }
-      }
-      Hs.resize(2 * ns, 2 * ns);
-      Hs.setFromTriplets(trip.begin(), trip.end());
-      Hs.makeCompressed();
-      hs_map.resize(Hs.nonZeros());
-      for (Eigen::Index k = 0; k < Hs.nonZeros(); ++k) hs_map[k] = static_cast<int>(Hs.valuePtr()[k]);
-      if (ns > 0) {
-        if (!ls_red) ls_red = std::make_unique<LdltSolver>();
-        ls_red->analyze(Hs);
+        Hs.resize(2 * ns, 2 * ns);
+        Hs.setFromTriplets(trip.begin(), trip.end());
+        Hs.makeCompressed();
+        hs_map.resize(Hs.nonZeros());
+        for (Eigen::Index k = 0; k < Hs.nonZeros(); ++k) hs_map[k] = static_cast<int>(Hs.valuePtr()[k]);
+        if (ns > 0) {
+          if (!ls_red) ls_red = std::make_unique<LdltSolver>();
+          ls_red->analyze(Hs);
+        }
+        sidx_prev = sidx, hs_ready = true, ++reduced_analyses;
       }
       // Matrix values (as factor(): hb + hf on the diagonal + delta sigma I), delta loop.
       double* hv = H.valuePtr();
@@ -894,7 +902,8 @@ class NewtonBackend : public Backend {
         << fmt(max_delta) << " x the objective's curvature), projected " << projected_steps << " times; "
         << factorizations << " factorizations (" << refactor << " retries with more regularization); reduced solves "
         << reduced_steps << " (mean " << fmt(reduced_steps ? double(reduced_vertices) / reduced_steps : 0.0)
-        << " strong vertices, " << pcg_iterations << " CG iterations in all, " << reduced_fallbacks << " fallbacks); " << extrapolations << " extrapolation trials";
+        << " strong vertices, " << reduced_analyses << " analyses, " << pcg_iterations << " CG iterations in all, "
+        << reduced_fallbacks << " fallbacks); " << extrapolations << " extrapolation trials";
     if (opt.dual) msg << "; primal-dual Hessian, " << z_clamped << " multiplier clamps";
     if (kkt_res >= 0)
       msg << "; KKT residual max|grad Phi_mu| " << fmt(kkt_res) << ", scale " << fmt(kkt_scale) << " (" << kkt_extra

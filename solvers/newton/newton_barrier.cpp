@@ -23,7 +23,7 @@ inline double dot(const double* a, const double* b) { return a[0] * b[0] + a[1] 
 // order, so that sums do not depend on the number of threads.
 constexpr int kChunks = 64;
 // Below this many faces the loops run serially (thread start-up costs more than they save).
-constexpr int kParallelFaces = 20000;
+constexpr int kParallelFaces = 4000;
 inline void chunk_range(int m, int c, int& lo, int& hi) {
   lo = static_cast<int>(static_cast<long long>(m) * c / kChunks);
   hi = static_cast<int>(static_cast<long long>(m) * (c + 1) / kChunks);
@@ -147,13 +147,23 @@ BarrierModel::BarrierModel(const SphereProblem& problem)
   diag_pos_.resize(n_);
   for (int i = 0; i < n_; ++i)
     diag_pos_[i] = {pos(2 * i, 2 * i), pos(2 * i + 1, 2 * i), pos(2 * i + 1, 2 * i + 1)};
-  face_pos_.resize(m_);
+  // For every stored entry q, the flat positions f * 36 + (6 K + L) of the face block entries
+  // that sum to it (each face contributes every lower-triangle entry of its block once).
+  std::vector<int> face_pos(static_cast<size_t>(m_) * 36);
+  gather_ptr_.assign(pattern_.nonZeros() + 1, 0);
   for (int f = 0; f < m_; ++f)
     for (int K = 0; K < 6; ++K)
       for (int L = 0; L < 6; ++L) {
         const int r = 2 * F(f, K / 2) + K % 2, c = 2 * F(f, L / 2) + L % 2;
-        face_pos_[f][6 * K + L] = r >= c ? pos(r, c) : -1;
+        const int q = r >= c ? pos(r, c) : -1;
+        face_pos[static_cast<size_t>(f) * 36 + 6 * K + L] = q;
+        if (q >= 0) ++gather_ptr_[q + 1];
       }
+  for (size_t q = 1; q < gather_ptr_.size(); ++q) gather_ptr_[q] += gather_ptr_[q - 1];
+  gather_src_.resize(gather_ptr_.back());
+  std::vector<int> fill(gather_ptr_.begin(), gather_ptr_.end() - 1);
+  for (size_t k = 0; k < face_pos.size(); ++k)
+    if (face_pos[k] >= 0) gather_src_[fill[face_pos[k]]++] = static_cast<int>(k);
 }
 
 double BarrierModel::min_scaled_det(const double* y) const {
@@ -264,7 +274,7 @@ void BarrierModel::derivatives(const double* x, const double* E, double eps_w, b
     const double* in = S + static_cast<size_t>(f) * kFaceBlock;
     for (int q = 0; q < 6; ++q) gb[2 * F(f, q / 2) + q % 2] -= in[kG + q] / in[0];
   }
-  assemble(project ? HessianMode::Projected : HessianMode::Exact, 1.0, nullptr, hb);
+  if (hb) assemble(project ? HessianMode::Projected : HessianMode::Exact, 1.0, nullptr, hb);
 }
 
 int BarrierModel::assemble(HessianMode mode, double mu, const double* cap, double* hb, const double* z) const {
@@ -303,12 +313,13 @@ int BarrierModel::assemble(HessianMode mode, double mu, const double* cap, doubl
       ++modified;
     }
   }
-  std::fill(hb, hb + nnz(), 0.0);
-  for (int f = 0; f < m_; ++f) {
-    const double* in = Bk + static_cast<size_t>(f) * 36;
-    const auto& fp = face_pos_[f];
-    for (int q = 0; q < 36; ++q)
-      if (fp[q] >= 0) hb[fp[q]] += in[q];
+  // Gather (each matrix entry sums its faces' block entries): no write conflicts, so parallel.
+  const int nz = nnz();
+#pragma omp parallel for schedule(static) if (m_ >= kParallelFaces)
+  for (int q = 0; q < nz; ++q) {
+    double v = 0;
+    for (int k = gather_ptr_[q]; k < gather_ptr_[q + 1]; ++k) v += Bk[gather_src_[k]];
+    hb[q] = v;
   }
   return modified;
 }

@@ -64,7 +64,8 @@ class BarrierModel {
   /// Derivatives at x (on the sphere) in the tangent bases E, split into the objective part and
   /// the barrier part at mu = 1: grad Phi = gf + mu gb, Hess Phi = Hf + mu Hb. gf and gb have
   /// 2n entries; Hf = diag(hf_i I_2) (n entries); hb: values of Hb on the fixed pattern
-  /// (pattern()). project: PSD-project every face block and clamp hf at 0 (else: exact).
+  /// (pattern()), or nullptr to skip the assembly (assemble() later builds the matrix the step
+  /// uses). project: PSD-project every face block and clamp hf at 0 (else: exact).
   /// The per-face data are kept (until the next call) for assemble(), slacks() and projected().
   void derivatives(const double* x, const double* E, double eps_w, bool project, double* gf, double* gb,
                    double* hf, double* hb) const;
@@ -121,9 +122,10 @@ class BarrierModel {
   double s_;
   Eigen::SparseMatrix<double> pattern_;
   std::vector<std::array<int, 3>> diag_pos_;
-  // For face f: value position of local entry (K, L) of its 6x6 block (K = 2k + alpha over the
-  // corners k), or -1 where the global entry is in the upper triangle.
-  std::vector<std::array<int, 36>> face_pos_;
+  // Entry q of the pattern is the sum of blocks_[gather_src_[k]], k in [gather_ptr_[q],
+  // gather_ptr_[q + 1]) (face f's local entry (K, L), K = 2k + alpha over its corners k, at
+  // f * 36 + 6 K + L).
+  std::vector<int> gather_ptr_, gather_src_;
   mutable std::vector<double> scratch_;  // per-face data (slack, gradient, K), filled in parallel
   mutable std::vector<double> blocks_;   // per-face Hessian blocks of assemble()
 };
