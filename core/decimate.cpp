@@ -16,6 +16,7 @@
 #include <OpenMesh/Tools/Decimater/ModAspectRatioT.hh>
 #include <OpenMesh/Tools/Decimater/ModNormalFlippingT.hh>
 #include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
+#include <OpenMesh/Tools/Subdivider/Uniform/LoopT.hh>
 
 #include <algorithm>
 #include <cmath>
@@ -169,6 +170,20 @@ DecimateResult decimate_to_vertices(const TriMesh& mesh, const DecimateOptions& 
   orient_outward(res.mesh);
   res.topology = analyse_topology(res.mesh);
   return res;
+}
+
+TriMesh loop_subdivide(const TriMesh& mesh, int times) {
+  if (times < 0 || times > 5) throw InputError("loop_subdivide: times must be in 0..5, got " + std::to_string(times));
+  const TopologyReport topo = analyse_topology(mesh);
+  if (!topo.accepted) throw InputError("loop_subdivide: the input is not closed, manifold, connected and genus 0");
+  if (times == 0) return mesh;
+  OMesh om = to_openmesh(mesh);
+  OpenMesh::Subdivider::Uniform::LoopT<OMesh> loop;
+  loop.attach(om);
+  loop(static_cast<size_t>(times));
+  loop.detach();
+  om.garbage_collection();
+  return from_openmesh(om);
 }
 
 }  // namespace sm

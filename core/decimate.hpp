@@ -1,7 +1,8 @@
 #pragma once
 // Levels of detail: edge-collapse decimation to a target vertex count with OpenMesh's Decimater
 // (quadric error priority, guarded against normal flips and slivers), for reproducing the
-// paper's LOD series (Tables 1-2) from one fine mesh.
+// paper's LOD series (Tables 1-2) from one fine mesh; and Loop subdivision (OpenMesh's
+// Subdivider), for scaling series above the finest mesh at hand.
 #include <string>
 #include <vector>
 
@@ -44,5 +45,11 @@ struct Collapse {
 /// decimate_to_vertices for an unaccepted input or a target outside 4..|V|.
 std::vector<Collapse> collapse_sequence(const TriMesh& mesh, const DecimateOptions& options,
                                         int* guard_relaxations = nullptr);
+
+/// Loop subdivision (OpenMesh::Subdivider::Uniform::LoopT) applied `times` times: every face
+/// split into 4, positions smoothed by Loop's rules, so |V| -> |V| + |E| (about 4x) per round and
+/// the shape stays that of the input. Throws InputError when the input is not accepted by
+/// analyse_topology or times is outside 0..5.
+TriMesh loop_subdivide(const TriMesh& mesh, int times);
 
 }  // namespace sm

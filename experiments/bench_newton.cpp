@@ -2,8 +2,13 @@
 // (default: Ipopt) from the same start, in one process, on the same machine.
 //
 //   bench_newton [--solvers newton,ipopt] [--init auto|multilevel|...] [--local-unfold] [--time-limit S] [--ipopt-time-limit S]
-//                [--opt KEY=VALUE]... [--ipopt-opt KEY=VALUE]... [--repeats N] [--out FILE.json] MESH...
+//                [--opt KEY=VALUE]... [--ipopt-opt KEY=VALUE]... [--repeats N] [--lod V] [--loop K]
+//                [--out FILE.json] MESH...
 //
+// --lod V: every mesh decimated to V vertices first (sm::decimate_to_vertices, as Tables 1-2's LODs);
+// --loop K: every mesh Loop-subdivided K times first (sm::loop_subdivide, about 4^K x the vertices,
+// the same shape): with both, a scaling series of one shape below and above its own resolution.
+// The mesh's name gets "-lodV" / "-loopK".
 // --local-unfold: the start is unfold_locally(init's map) (core/init_maps.hpp): v^0 kept wherever it
 // is locally valid.
 // MESH: a mesh file, or gen:icosphere:L / gen:bumpy:L (as sm_time_param), or gen:tube:S (a bent
@@ -26,6 +31,7 @@
 #include <string>
 #include <vector>
 
+#include "decimate.hpp"
 #include "errors.hpp"
 #include "init_maps.hpp"
 #include "mesh.hpp"
@@ -101,7 +107,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> solvers = {"newton", "ipopt"}, meshes;
   std::string init = "auto", out;
   double time_limit = 0, ipopt_time_limit = -1;
-  int repeats = 1;
+  int repeats = 1, lod = 0, loop = 0;
   bool local_unfold = false;
   std::vector<std::pair<std::string, std::string>> nopt, iopt;
   try {
@@ -119,6 +125,8 @@ int main(int argc, char** argv) {
       else if (a == "--opt") nopt.push_back(key_value(val()));
       else if (a == "--ipopt-opt") iopt.push_back(key_value(val()));
       else if (a == "--repeats") repeats = std::stoi(val());
+      else if (a == "--lod") lod = std::stoi(val());
+      else if (a == "--loop") loop = std::stoi(val());
       else if (a == "--out") out = val();
       else if (a.size() > 1 && a[0] == '-') throw std::invalid_argument("unknown option " + a);
       else meshes.push_back(a);
@@ -137,6 +145,13 @@ int main(int argc, char** argv) {
     LoadedMesh lm;
     try {
       lm = load_mesh(spec);
+      if (lod > 0) {
+        DecimateOptions dopt;
+        dopt.target_vertices = lod;
+        lm.mesh = decimate_to_vertices(lm.mesh, dopt).mesh;
+      }
+      if (loop > 0) lm.mesh = loop_subdivide(lm.mesh, loop);
+      if (lod > 0 || loop > 0) check_mesh_or_throw(lm.mesh, spec, &lm.topology, &lm.reoriented_faces);
     } catch (const std::exception& e) {
       std::cerr << "bench_newton: " << e.what() << "\n";
       continue;
@@ -153,7 +168,8 @@ int main(int argc, char** argv) {
       if (lu.success) start.X = lu.X;
     }
     const double t_init = since(ti);
-    const std::string name = spec.rfind("gen:", 0) == 0 ? spec : std::filesystem::path(spec).stem().string();
+    const std::string name = (spec.rfind("gen:", 0) == 0 ? spec : std::filesystem::path(spec).stem().string()) +
+                             (lod > 0 ? "-lod" + std::to_string(lod) : "") + (loop > 0 ? "-loop" + std::to_string(loop) : "");
     if (!start.success) {
       std::printf("%-22s init failed: %s\n", name.c_str(), start.message.c_str());
       continue;

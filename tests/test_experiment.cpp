@@ -1,4 +1,4 @@
-// Levels of detail (sm::decimate_to_vertices) and the experiments runner (sm_experiment) as a
+// Levels of detail (sm::decimate_to_vertices), Loop subdivision (sm::loop_subdivide) and the experiments runner (sm_experiment) as a
 // batch system meets it: sharding, records, merge, refusals without output.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -59,6 +59,31 @@ TEST(Decimate, RefusesBadTargets) {
   EXPECT_THROW(decimate_to_vertices(ico, o), InputError);
   o.target_vertices = 3;
   EXPECT_THROW(decimate_to_vertices(ico, o), InputError);
+}
+
+TEST(LoopSubdivide, QuadruplesFacesKeepsGenusZeroAndShape) {
+  const TriMesh b = shapes::bumpy_sphere(2, 0.3, 7u);  // 162 V, 320 F
+  for (int k : {1, 2}) {
+    const TriMesh s = loop_subdivide(b, k);
+    const int E = 3 * b.num_faces() / 2;
+    if (k == 1) EXPECT_EQ(s.num_vertices(), b.num_vertices() + E);
+    EXPECT_EQ(s.num_faces(), b.num_faces() << (2 * k));
+    const TopologyReport t = analyse_topology(s);
+    EXPECT_TRUE(t.accepted) << k;
+    EXPECT_EQ(t.genus, 0);
+    EXPECT_TRUE(t.outward);
+    // Loop's rules only smooth: every new vertex lies within the input's bounding box
+    for (int d = 0; d < 3; ++d) {
+      EXPECT_GE(s.V.col(d).minCoeff(), b.V.col(d).minCoeff() - 1e-12);
+      EXPECT_LE(s.V.col(d).maxCoeff(), b.V.col(d).maxCoeff() + 1e-12);
+    }
+  }
+  EXPECT_EQ(loop_subdivide(b, 0).num_vertices(), b.num_vertices());
+  EXPECT_THROW(loop_subdivide(b, -1), InputError);
+  EXPECT_THROW(loop_subdivide(b, 6), InputError);
+  TriMesh open = b;
+  open.F.conservativeResize(open.F.rows() - 1, 3);  // a hole: not closed
+  EXPECT_THROW(loop_subdivide(open, 1), InputError);
 }
 
 class Runner : public sm::testing::ProgramTest {
