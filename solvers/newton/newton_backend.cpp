@@ -65,7 +65,7 @@
 //    couplings are O(reduced_tol) relative to the diagonal, CG needs ~5-15 iterations (sparse
 //    products) and the step is the Newton step to pcg_tol (an inexact Newton step; pcg_tol 1e-6
 //    gives frog-9555 the same 95 steps and objective as 1e-10 with 732 instead of 1335 CG
-//    iterations, so 1e-6 is the default).
+//    iterations, so 1e-6 is the default), at the final mu to pcg_tol_final (1e-10).
 //    Falls back to the full factorization when |S| > reduced_max_fraction |V| (at the first mu
 //    levels), on a non-positive curvature d^T H d in CG, or when CG does not converge.
 //    reduced_projected = on (default): the same for the PSD-projected steps of the first phase,
@@ -203,7 +203,7 @@ struct Options {
   double mu_init = 0, mu_init_factor = 1, mu_factor = 0.1, mu_power = 1, centering_tol = 1;
   double regularization = 1e-10, armijo = 1e-4, backtrack = 0.5, boundary_fraction = 0.9;
   double eps_start_fraction = 0.5;
-  double reduced_tol = 1, reduced_max_fraction = 0.7, pcg_tol = 1e-6;
+  double reduced_tol = 1, reduced_max_fraction = 0.7, pcg_tol = 1e-6, pcg_tol_final = 1e-10;
   int pcg_max_iter = 100, projected_max_steps = 40, kkt_max_steps = 20;
   double kkt_tol = 1;
   int max_backtracks = 60, threads = 0, projected_levels = 1, predictor_steps = 1, eps_mu_boosts = 6;
@@ -263,6 +263,7 @@ Options parse_options(const SolverOptions& so, std::vector<std::pair<std::string
   o.reduced_tol = r.number("reduced_tol", 1, 0, 1e30);
   o.reduced_max_fraction = r.number("reduced_max_fraction", 0.7, 0, 1);
   o.pcg_tol = r.number("pcg_tol", 1e-6, above(0), 1);
+  o.pcg_tol_final = r.number("pcg_tol_final", 1e-10, above(0), 1);
   o.pcg_max_iter = static_cast<int>(r.integer("pcg_max_iter", 100, 1, 100000));
   o.projected_max_steps = static_cast<int>(r.integer("projected_max_steps", 40, 0, 1000000000));
   o.kkt_tol = r.number("kkt_tol", 1, 0, 1e30);
@@ -490,6 +491,10 @@ class NewtonBackend : public Backend {
     SpMat Hs;
     int reduced_steps = 0, reduced_fallbacks = 0, pcg_iterations = 0;
     long long reduced_vertices = 0;
+    // CG's relative residual: pcg_tol (an inexact Newton step) until mu reaches its final level,
+    // then pcg_tol_final (the KKT test there needs the exact step: bunny-502 stagnated above it
+    // with 1e-6 throughout).
+    double pcg_tol_now = opt.pcg_tol;
     auto reduced_step = [&](const std::vector<double>& hfv, double& delta_last, Eigen::VectorXd& gvec,
                             double& lam2_out) -> bool {
       const auto tf = Clock::now();
@@ -615,7 +620,7 @@ class NewtonBackend : public Backend {
         const double alpha = rz / dq;
         xk += alpha * dk;
         rk -= alpha * qk;
-        if (rk.norm() <= opt.pcg_tol * bn) {
+        if (rk.norm() <= pcg_tol_now * bn) {
           conv = true;
           break;
         }
@@ -647,6 +652,7 @@ class NewtonBackend : public Backend {
       // negative curvature capped (hessian = capped), or exact, with inertia correction; or every
       // face block PSD-projected (hessian = projected, or when the correction fails).
       for (int k = 0; k < 2 * n; ++k) g[k] = gf[k] + mu * gb[k];
+      pcg_tol_now = m * mu <= tol * (1 + std::abs(f)) ? std::min(opt.pcg_tol, opt.pcg_tol_final) : opt.pcg_tol;
       // Predictor: the first steps after a decrease of mu use the barrier Hessian of the previous
       // mu (the tangent of the central path: faces on their bounds shrink their slack by
       // mu_new / mu_old instead of overshooting into the bound).
