@@ -30,12 +30,17 @@ if(SPHEREMORPH_WITH_IPOPT)
   pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET GLOBAL ipopt)
 endif()
 
-# Revision identity recorded in every stats file.
-execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE SPHEREMORPH_GIT_REV OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT SPHEREMORPH_GIT_REV)
-  set(SPHEREMORPH_GIT_REV "unknown")
-endif()
+# Revision identity recorded in every stats file and experiment record: sm::git_revision()
+# (core/revision.hpp), regenerated at every build by cmake/revision.cmake.
+set(SPHEREMORPH_REVISION_CPP ${CMAKE_BINARY_DIR}/generated/revision.cpp)
+add_custom_target(sm_revision_stamp
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${SPHEREMORPH_REVISION_CPP} -P ${CMAKE_SOURCE_DIR}/cmake/revision.cmake
+  BYPRODUCTS ${SPHEREMORPH_REVISION_CPP}
+  COMMENT "revision stamp"
+  VERBATIM)
+add_library(sm_revision STATIC ${SPHEREMORPH_REVISION_CPP})
+add_dependencies(sm_revision sm_revision_stamp)
+target_include_directories(sm_revision PUBLIC ${CMAKE_SOURCE_DIR}/core)
 
 add_subdirectory(core)
 add_subdirectory(solvers)

@@ -1,8 +1,8 @@
 # The run pipeline (shared with the experiments) and the thin command-line program.
 add_library(sm_pipeline pipeline.cpp)
 target_include_directories(sm_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(sm_pipeline PUBLIC sm_solvers sm_multilevel nlohmann_json::nlohmann_json)
-target_compile_definitions(sm_pipeline PRIVATE SM_GIT_REV="${SPHEREMORPH_GIT_REV}" SM_IPOPT_VERSION="${IPOPT_VERSION}")
+target_link_libraries(sm_pipeline PUBLIC sm_solvers sm_multilevel nlohmann_json::nlohmann_json PRIVATE sm_revision)
+target_compile_definitions(sm_pipeline PRIVATE SM_IPOPT_VERSION="${IPOPT_VERSION}")
 
 # The morph pipeline: maps, overlay, export and rendering.
 add_library(sm_morph morph.cpp)

@@ -11,10 +11,8 @@
 
 #include "errors.hpp"
 #include "multilevel.hpp"
+#include "revision.hpp"
 
-#ifndef SM_GIT_REV
-#define SM_GIT_REV "unknown"
-#endif
 #ifndef SM_IPOPT_VERSION
 #define SM_IPOPT_VERSION "none"
 #endif
@@ -107,7 +105,7 @@ nlohmann::json run_identity() {
   std::time_t now = std::time(nullptr);
   char date[32];
   std::strftime(date, sizeof(date), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-  return {{"revision", SM_GIT_REV},
+  return {{"revision", git_revision()},
           {"date", date},
           {"host", host},
           {"cpu", cpu_model()},

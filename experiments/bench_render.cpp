@@ -37,6 +37,7 @@
 #include <string>
 #include <thread>
 
+#include "revision.hpp"
 #include "mesh_io.hpp"
 #include "render.hpp"
 #include "shapes.hpp"
@@ -75,7 +76,7 @@ json identity() {
   const std::time_t now = std::time(nullptr);
   std::strftime(date, sizeof date, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
   const char* lp = std::getenv("LP_NUM_THREADS");
-  return {{"revision", SM_GIT_REV},
+  return {{"revision", sm::git_revision()},
           {"host", host},
           {"date", date},
           {"cpu", first_line_with("/proc/cpuinfo", "model name")},

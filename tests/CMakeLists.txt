@@ -40,7 +40,7 @@ target_compile_definitions(test_regression PRIVATE SM_SOURCE_DIR="${CMAKE_SOURCE
 gtest_discover_tests(test_regression PROPERTIES LABELS regression TIMEOUT 900 DISCOVERY_TIMEOUT 60)
 
 # The command-line program, run as a user would.
-sm_unit_test(test_cli SOURCES test_cli.cpp LIBS sm_mesh nlohmann_json::nlohmann_json)
+sm_unit_test(test_cli SOURCES test_cli.cpp LIBS sm_mesh sm_revision nlohmann_json::nlohmann_json)
 target_compile_definitions(test_cli PRIVATE SM_CLI="$<TARGET_FILE:spheremorph>")
 add_dependencies(test_cli spheremorph)
 

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "revision.hpp"
 #include "mesh_io.hpp"
 #include "program_test.hpp"
 #include "shapes.hpp"
@@ -61,7 +62,9 @@ TEST_F(Cli, ParamWritesCertifiedMapAndStats) {
   EXPECT_EQ(j["flipped_faces"], 0);
   EXPECT_EQ(j["constraints"].get<int>(), j["vertices"].get<int>() + j["faces"].get<int>());
   EXPECT_EQ(j["solver"], "ipopt");
-  EXPECT_TRUE(j["identity"].contains("revision"));
+  ASSERT_TRUE(j["identity"].contains("revision"));
+  EXPECT_STREQ(j["identity"]["revision"].get<std::string>().c_str(), sm::git_revision());  // stamped at build time
+  EXPECT_FALSE(j["identity"]["revision"].get<std::string>().empty());
   // Same vertex order and faces as the input.
   TriMesh in_mesh = read_mesh(p("bumpy.off")), out_mesh = read_mesh(p("s.obj"));
   EXPECT_EQ(in_mesh.F, out_mesh.F);
