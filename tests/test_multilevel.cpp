@@ -127,4 +127,36 @@ TEST(Multilevel, RefusesBadOptionsAndSizes) {
 }
 
 }  // namespace
+// The auto start falls back to the multilevel start when laplace does not unfold and tutte's
+// rounded map of long thin limbs folds (twelve spikes of length 6 on a unit icosphere): without
+// it no back-end could start at all. (Its 1000-vertex coarse mesh still has a valid auto start;
+// a bent tube 100 radii long has none even there, and gets no start.)
+TEST(Multilevel, AutoStartFallsBackToMultilevelWhenTutteIsNotUsable) {
+  const TriMesh m = shapes::spiky_star(3, 12, 6.0);  // 3126 V, twelve spikes of length 6
+  const Points target = target_of(m);
+  const InitResult plain = initial_map(m, target, InitMethod::Auto);
+  ASSERT_TRUE(!plain.success || min_floating_point_det(m.F, plain.X) <= 0)
+      << "this shape's tutte start is expected to be unusable: " << plain.message;
+  const InitResult r = compute_start(m, target, InitMethod::Auto, InitOptions{}, kDefaultEpsFraction);
+  ASSERT_TRUE(r.success) << r.message;
+  EXPECT_EQ(r.method, InitMethod::Multilevel) << r.message;
+  EXPECT_TRUE(certify_sphere_map(m.F, r.X).valid);
+  EXPECT_GT(min_floating_point_det(m.F, r.X), 0);
+  EXPECT_NE(r.message.find("multilevel start was used"), std::string::npos) << r.message;
+  ASSERT_FALSE(r.attempts.empty());
+  EXPECT_FALSE(r.attempts.front().method == InitMethod::Multilevel);
+
+  SphereProblem problem(m.F, target, kDefaultEpsFraction);
+  SolverOptions so;
+  so.max_iterations = 50;
+  const SolverSummary s = create_backend("newton")->solve(problem, r.X, so);
+  EXPECT_EQ(s.end_state, EndState::FinalIterate) << s.message;
+  EXPECT_TRUE(s.certificate.valid);
+  EXPECT_LE(s.final_objective, problem.objective(r.X.data()));
+  EXPECT_GT(s.iterations, 0);
+
+  // Any other requested method is returned as it is.
+  EXPECT_EQ(compute_start(m, target, InitMethod::Tutte, InitOptions{}, kDefaultEpsFraction).method, InitMethod::Tutte);
+}
+
 }  // namespace sm

@@ -369,6 +369,36 @@ TEST(Newton, StartBelowEpsIsHandledAndReported) {
   EXPECT_TRUE(s.status == SolveStatus::Converged || s.status == SolveStatus::Acceptable) << s.message;
 }
 
+// mu_0 ("auto") balances the objective's and the barrier's gradients with every slack counted as
+// at least eps_fraction: the few near-degenerate faces of a thin start no longer make mu_0 tiny.
+// A start whose every face is above eps_fraction gets the same mu_0 either way.
+TEST(Newton, InitialMuIsNotSetByTheThinnestFaces) {
+  auto mu0 = [](const SphereProblem& p, const Points& start, const char* clip) {
+    SolverOptions o;
+    o.keep_trace = true;
+    o.max_iterations = 1;
+    o.backend_options = {{"mu_auto_clip", clip}};
+    const SolverSummary s = create_backend("newton")->solve(p, start, o);
+    EXPECT_TRUE(s.certificate.valid);
+    return s.trace.empty() ? std::nan("") : s.trace.front().mu;
+  };
+  const TriMesh ico = shapes::icosphere(3);
+  const Points start = rotated(ico.V, 0.3);
+  // Thin: vertex a moved to within 1e-7 of its neighbour b along the arc between them (the
+  // icosphere's rings are convex, so every face stays positive; the two faces on edge ab become
+  // ~1e-7 of their size).
+  const int a = ico.F(0, 0), b = ico.F(0, 1);
+  Points thin_start = start;
+  thin_start.row(a) = (1e-7 * start.row(a) + (1 - 1e-7) * start.row(b)).normalized();
+  SphereProblem p(ico.F, ico.V, 1e-3);
+  ASSERT_TRUE(certify_sphere_map(ico.F, thin_start).valid);
+  ASSERT_LT(min_scaled_det(p, thin_start), 1e-3 * p.eps_fraction());
+  EXPECT_GT(mu0(p, thin_start, "on"), 10 * mu0(p, thin_start, "off"));
+
+  ASSERT_GT(min_scaled_det(p, start), p.eps_fraction());
+  EXPECT_EQ(mu0(p, start, "on"), mu0(p, start, "off"));
+}
+
 TEST(Newton, OptionsAreReportedAndBadOptionsThrow) {
   const TriMesh ico = shapes::icosphere(1);
   SphereProblem p(ico.F, ico.V, 1e-3);

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <utility>
@@ -395,13 +396,40 @@ InitResult multilevel_init(const TriMesh& mesh, const Points& target, const Mult
   return res;
 }
 
+double min_floating_point_det(const Faces& F, const Points& X) {
+  double mn = std::numeric_limits<double>::infinity();
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector3d a = X.row(F(f, 0)), b = X.row(F(f, 1)), c = X.row(F(f, 2));
+    mn = std::min(mn, a.dot(b.cross(c)));
+  }
+  return mn;
+}
+
 InitResult compute_start(const TriMesh& mesh, const Points& target, InitMethod method, const InitOptions& init,
                          double eps_fraction) {
-  if (method != InitMethod::Multilevel) return initial_map(mesh, target, method, init);
   MultilevelOptions o;
   o.eps_fraction = eps_fraction;
   o.coarse_init = init;
-  return multilevel_init(mesh, target, o);
+  if (method == InitMethod::Multilevel) return multilevel_init(mesh, target, o);
+  InitResult r = initial_map(mesh, target, method, init);
+  if (method != InitMethod::Auto || (r.success && min_floating_point_det(mesh.F, r.X) > 0)) return r;
+  // Either no valid start (tutte's construction is exact in theory, but on long thin limbs its
+  // rounded result folds: twelve spikes of length 6 on a unit icosphere), or one valid by the exact predicate
+  // whose smallest det rounds to <= 0 in double precision (the tutte starts of dino-3916 and
+  // man-17495), from which a barrier back-end cannot start. The multilevel start places every
+  // re-inserted vertex inside its ring's kernel, so its dets stay well above rounding.
+  const std::string why = r.success ? "the " + std::string(to_string(r.method)) +
+                                          " start's smallest floating-point det is <= 0 (valid only in exact arithmetic)"
+                                    : "no valid start";
+  InitResult ml = multilevel_init(mesh, target, o);
+  if (ml.success && ml.method == InitMethod::Multilevel && min_floating_point_det(mesh.F, ml.X) > 0) {
+    ml.message = r.message + "; " + why + ", so the multilevel start was used: " + ml.message;
+    ml.attempts.insert(ml.attempts.begin(), r);
+    ml.time_s += r.time_s;
+    return ml;
+  }
+  r.message += "; " + why + ", and the multilevel start did not give a better one (" + ml.message + ")";
+  return r;
 }
 
 }  // namespace sm

@@ -199,12 +199,13 @@ struct Options {
   double extrapolate = 1;
   bool dual = true, dual_projected = false, reduced_projected = true;
   double dual_kappa = 10, dual_tau = 0.99;
-  bool mu_auto = true;
+  bool mu_auto = true, mu_auto_clip = true;
   double mu_init = 0, mu_init_factor = 1, mu_factor = 0.1, mu_power = 1, centering_tol = 1;
   double regularization = 1e-10, armijo = 1e-4, backtrack = 0.5, boundary_fraction = 0.9;
   double eps_start_fraction = 0.5;
   double reduced_tol = 1, reduced_max_fraction = 0.7, pcg_tol = 1e-6, pcg_tol_final = 1e-10;
-  int pcg_max_iter = 100, projected_max_steps = 40, kkt_max_steps = 20;
+  int pcg_max_iter = 100, projected_max_steps = 40, kkt_max_steps = 20, stall_steps = 20;
+  double stall_fraction = 0.01;
   double kkt_tol = 1;
   int max_backtracks = 60, threads = 0, projected_levels = 1, predictor_steps = 1, eps_mu_boosts = 6;
 };
@@ -247,6 +248,7 @@ Options parse_options(const SolverOptions& so, std::vector<std::pair<std::string
   if (mu_init) o.mu_init = *mu_init;
   r.record("mu_init", mu_init ? fmt(*mu_init) : "auto");
   o.mu_init_factor = r.number("mu_init_factor", 1, above(0), 1e12);
+  o.mu_auto_clip = on_off(r, "mu_auto_clip", "on");
   o.mu_factor = r.number("mu_factor", 0.1, above(0), 0.99);
   o.mu_power = r.number("mu_power", 1, 1, 2);
   o.centering_tol = r.number("centering_tol", 1, above(0), 1e6);
@@ -268,6 +270,8 @@ Options parse_options(const SolverOptions& so, std::vector<std::pair<std::string
   o.projected_max_steps = static_cast<int>(r.integer("projected_max_steps", 40, 0, 1000000000));
   o.kkt_tol = r.number("kkt_tol", 1, 0, 1e30);
   o.kkt_max_steps = static_cast<int>(r.integer("kkt_max_steps", 20, 0, 1000000000));
+  o.stall_steps = static_cast<int>(r.integer("stall_steps", 20, 0, 1000000000));
+  o.stall_fraction = r.number("stall_fraction", 0.01, 0, 1);
   r.finish();
   used.insert(used.end(), r.used().begin(), r.used().end());
   return o;
@@ -376,8 +380,15 @@ class NewtonBackend : public Backend {
     double f = problem.objective(x.data());
     double mu;
     if (opt.mu_auto) {
+      // The barrier's gradient with every slack counted as at least eps_fraction: a thin start's
+      // few near-degenerate faces (camel-9770: min scaled det 1e-15) would otherwise dominate
+      // |grad B| and make mu_0 tiny (5e-8), leaving the objective in charge while those faces
+      // must still grow by 12 orders of magnitude (dragon-9994: 3000 steps at mu_0, iteration
+      // limit). Regular starts (every scaled det above eps_fraction) are unaffected.
+      std::vector<double> gbc(2 * n);
+      model.clipped_barrier_gradient(opt.mu_auto_clip ? eps : 0.0, gbc.data());
       double nf = 0, nb = 0;
-      for (int k = 0; k < 2 * n; ++k) nf += gf[k] * gf[k], nb += gb[k] * gb[k];
+      for (int k = 0; k < 2 * n; ++k) nf += gf[k] * gf[k], nb += gbc[k] * gbc[k];
       mu = nb > 0 ? opt.mu_init_factor * std::sqrt(nf / nb) : 0;
       mu = std::max(mu, 0.5 * mu_final(f));
     } else {
@@ -408,7 +419,8 @@ class NewtonBackend : public Backend {
     bool projected_done = false;
     double last_decrease = 0;
     int corrected_steps = 0;
-    int ls_fail_streak = 0, outer = 0, refactor = 0, factorizations = 0;
+    int ls_fail_streak = 0, outer = 0, refactor = 0, factorizations = 0, stalls = 0;
+    std::vector<double> phi_level;  // Phi after every accepted step at the current (mu, eps_w)
     int exact_steps = 0, projected_steps = 0, exact_skip = 0, exact_backoff = 1;
     long long capped_faces = 0;
     bool stalled_at_final = false;
@@ -793,6 +805,7 @@ class NewtonBackend : public Backend {
         }
         ++sum.iterations;
         ls_fail_streak = 0;
+        phi_level.push_back(phi);
         tracker.offer(x.data());
         record(min_sdet);
       } else if (lam2 > 0) {
@@ -812,7 +825,18 @@ class NewtonBackend : public Backend {
         if (e2 > eps_w) eps_w = e2, fn_changed = true;
       }
       // Centred (or no progress possible): stop or decrease mu.
-      const bool done_mu = centred || (!accepted && lam2 > 0);
+      // Stalled at the final mu: over the last stall_steps steps Phi fell by less than
+      // stall_fraction x m mu, the gap bound (camel-9770 from its auto start with mu_auto_clip=off:
+      // 1429 steps at the final mu, each blocked near an active face, lowering f by 1e-10 per step
+      // against m mu = 1.8e-5). Only at the final mu, where it is a stopping rule: ending earlier
+      // levels this way changed the path and cost steps more often than it saved them
+      // (triceratops-2832 252 -> 374, dragon-9994 658 -> 744; homer-4930 242 -> 154).
+      const int nl = static_cast<int>(phi_level.size());
+      const bool stalled = opt.stall_steps > 0 && eps_w >= eps && m * mu <= tol * (1 + std::abs(f)) &&
+                           nl > opt.stall_steps &&
+                           phi_level[nl - 1 - opt.stall_steps] - phi_level.back() <= opt.stall_fraction * m * mu;
+      if (stalled && !centred) ++stalls;
+      const bool done_mu = centred || (!accepted && lam2 > 0) || stalled;
       if (done_mu) {
         const bool gap_ok = m * mu <= tol * (1 + std::abs(f));
         bool hold = false;  // centred at the final mu, but the KKT residual is above kkt_tol * tol
@@ -875,6 +899,7 @@ class NewtonBackend : public Backend {
         }
       }
       if (fn_changed) {
+        phi_level.clear();
         phi = model.value(x.data(), mu, eps_w);
         ++sum.objective_evaluations, ++sum.constraint_evaluations;
       }
@@ -911,6 +936,8 @@ class NewtonBackend : public Backend {
         << " strong vertices, " << reduced_analyses << " analyses, " << pcg_iterations << " CG iterations in all, "
         << reduced_fallbacks << " fallbacks); " << extrapolations << " extrapolation trials";
     if (opt.dual) msg << "; primal-dual Hessian, " << z_clamped << " multiplier clamps";
+    if (stalls > 0) msg << "; stopped as stalled at the final mu (Phi fell by <= " << fmt(opt.stall_fraction)
+                        << " x m mu over " << opt.stall_steps << " steps)";
     if (kkt_res >= 0)
       msg << "; KKT residual max|grad Phi_mu| " << fmt(kkt_res) << ", scale " << fmt(kkt_scale) << " (" << kkt_extra
           << " extra steps at the final mu" << (kkt_stagnated ? ", stagnated above kkt_tol x tolerance" : "") << ")";

@@ -351,6 +351,16 @@ void BarrierModel::slack_derivative(const double* p, double* dc) const {
   }
 }
 
+void BarrierModel::clipped_barrier_gradient(double c_min, double* gb) const {
+  const Faces& F = p_.faces();
+  std::fill(gb, gb + 2 * n_, 0.0);
+  for (int f = 0; f < m_; ++f) {
+    const double* in = scratch_.data() + static_cast<size_t>(f) * kFaceBlock;
+    const double c = std::max(in[0], c_min);
+    for (int q = 0; q < 6; ++q) gb[2 * F(f, q / 2) + q % 2] -= in[kG + q] / c;
+  }
+}
+
 void BarrierModel::slacks(double* c) const {
   for (int f = 0; f < m_; ++f) c[f] = scratch_[static_cast<size_t>(f) * kFaceBlock];
 }

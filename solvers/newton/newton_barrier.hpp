@@ -97,6 +97,10 @@ class BarrierModel {
   /// vertices (what dropping the face's off-diagonal coupling from the matrix would drop).
   void face_coupling(double* out) const;
 
+  /// gb = sum_f -G_f / max(c_f, c_min) (2n entries) from the kept face data: the barrier's tangent
+  /// gradient at mu = 1 with every slack counted as at least c_min.
+  void clipped_barrier_gradient(double c_min, double* gb) const;
+
   /// Slacks c_f = s det_f - eps_w (m entries) of the kept face data.
   void slacks(double* c) const;
 
