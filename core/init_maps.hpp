@@ -10,7 +10,8 @@
 //  - tutte: valid by construction: remove one vertex's star, Tutte-embed the remaining disk with
 //    convex (mean-value) weights inside a circle, inverse stereographic projection with the
 //    removed vertex at the pole, then Moebius balancing against clustering.
-//  - auto: laplace, falling back to tutte when laplace does not unfold.
+//  - auto: laplace, falling back to tutte when laplace does not unfold (sm::compute_start in
+//    solvers/multilevel goes on to the multilevel start when tutte is unusable in floating point).
 //  - multilevel: coarse-to-fine (solve a decimated mesh, re-insert vertices validly); it needs a
 //    back-end, so it lives in solvers/multilevel (sm::multilevel_init), not in initial_map.
 //  - given: a map supplied by the caller (`param --start FILE`); only named here, for records.

@@ -396,14 +396,22 @@ InitResult multilevel_init(const TriMesh& mesh, const Points& target, const Mult
   return res;
 }
 
-double min_floating_point_det(const Faces& F, const Points& X) {
+double min_floating_point_det(const Faces& F, const Points& X, int* nonpositive) {
   double mn = std::numeric_limits<double>::infinity();
+  int np = 0;
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     const Eigen::Vector3d a = X.row(F(f, 0)), b = X.row(F(f, 1)), c = X.row(F(f, 2));
-    mn = std::min(mn, a.dot(b.cross(c)));
+    const double d = a.dot(b.cross(c));
+    mn = std::min(mn, d);
+    np += d <= 0;
   }
+  if (nonpositive) *nonpositive = np;
   return mn;
 }
+
+// Fraction of faces with floating-point det <= 0 above which compute_start does not use an auto
+// start (see there).
+constexpr double kMaxNonpositiveFraction = 1e-3;
 
 InitResult compute_start(const TriMesh& mesh, const Points& target, InitMethod method, const InitOptions& init,
                          double eps_fraction) {
@@ -412,14 +420,20 @@ InitResult compute_start(const TriMesh& mesh, const Points& target, InitMethod m
   o.coarse_init = init;
   if (method == InitMethod::Multilevel) return multilevel_init(mesh, target, o);
   InitResult r = initial_map(mesh, target, method, init);
-  if (method != InitMethod::Auto || (r.success && min_floating_point_det(mesh.F, r.X) > 0)) return r;
+  int nonpositive = 0;
+  if (r.success) min_floating_point_det(mesh.F, r.X, &nonpositive);
+  if (method != InitMethod::Auto || (r.success && nonpositive <= kMaxNonpositiveFraction * mesh.num_faces())) return r;
   // Either no valid start (tutte's construction is exact in theory, but on long thin limbs its
   // rounded result folds: twelve spikes of length 6 on a unit icosphere), or one valid by the exact predicate
-  // whose smallest det rounds to <= 0 in double precision (the tutte starts of dino-3916 and
-  // man-17495), from which a barrier back-end cannot start. The multilevel start places every
-  // re-inserted vertex inside its ring's kernel, so its dets stay well above rounding.
-  const std::string why = r.success ? "the " + std::string(to_string(r.method)) +
-                                          " start's smallest floating-point det is <= 0 (valid only in exact arithmetic)"
+  // with many dets that round to <= 0 in double precision (the tutte starts of dino-3916: 634 of
+  // 7828 faces, man-17495: 139 of 34986), from which a barrier back-end cannot start. A few such
+  // faces newton does handle (camel-9770: 1 face, and its tutte start serves better than the
+  // multilevel one: 824 steps, objective 36.5 against 60 s and 39.5), hence the fraction. The
+  // multilevel start places every re-inserted vertex inside its ring's kernel, so its dets stay
+  // well above rounding.
+  const std::string why = r.success ? "the " + std::string(to_string(r.method)) + " start has " +
+                                          std::to_string(nonpositive) +
+                                          " faces whose floating-point det is <= 0 (valid only in exact arithmetic)"
                                     : "no valid start";
   InitResult ml = multilevel_init(mesh, target, o);
   if (ml.success && ml.method == InitMethod::Multilevel && min_floating_point_det(mesh.F, ml.X) > 0) {

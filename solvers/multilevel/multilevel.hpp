@@ -57,14 +57,15 @@ struct MultilevelOptions {
 /// options, InputError for a mesh the decimation does not accept.
 InitResult multilevel_init(const TriMesh& mesh, const Points& target, const MultilevelOptions& options = {});
 
-/// min over faces of the double-precision det(x_a, x_b, x_c) (no exact sign correction).
-double min_floating_point_det(const Faces& F, const Points& X);
+/// min over faces of the double-precision det(x_a, x_b, x_c) (no exact sign correction);
+/// nonpositive (optional): the number of faces where it is <= 0.
+double min_floating_point_det(const Faces& F, const Points& X, int* nonpositive = nullptr);
 
 /// Any start: multilevel_init for InitMethod::Multilevel (eps_fraction and init options taken
 /// over), initial_map otherwise. For InitMethod::Auto, when neither laplace nor tutte gives a
-/// valid map, or the valid one has a smallest floating-point det <= 0 (valid in exact arithmetic
-/// only: no barrier method can start from it), the multilevel start is used instead if it is
-/// valid with positive floating-point dets; the message and attempts say so.
+/// valid map, or the valid one has more than 0.1% of its faces with a floating-point det <= 0
+/// (valid in exact arithmetic only: no barrier method can start from it), the multilevel start is
+/// used instead if it is valid with positive floating-point dets; the message and attempts say so.
 InitResult compute_start(const TriMesh& mesh, const Points& target, InitMethod method, const InitOptions& init,
                          double eps_fraction);
 
