@@ -15,7 +15,7 @@ add_custom_command(
   OUTPUT ${SM_SHADER_HEADER}
   COMMAND ${CMAKE_COMMAND} -DOUTPUT=${SM_SHADER_HEADER} "-DINPUTS=${SM_SHADER_LIST}"
           -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_shaders.cmake
-  DEPENDS ${SM_SHADERS} ${CMAKE_CURRENT_SOURCE_DIR}/embed_shaders.cmake
+  DEPENDS ${SM_SHADERS} ${CMAKE_CURRENT_SOURCE_DIR}/embed_shaders.cmake ${CMAKE_SOURCE_DIR}/cmake/write_if_changed.cmake
   COMMENT "Embedding render/shaders into morph_shaders.hpp"
   VERBATIM)
 
