@@ -81,7 +81,8 @@
 //    min(1, boundary_fraction * t_max), then Armijo backtracking on Phi_mu at the retracted
 //    points; a trial point with some s det <= eps_w has Phi = +inf and is rejected.
 //  - mu: mu_0 = mu_init, or "auto": mu_init_factor * |grad f| / |grad B| (balances the objective's
-//    and the barrier's tangent gradients at the start). The iterate is centred for mu when the
+//    and the barrier's tangent gradients at the start; with mu_auto_clip = on, B's gradient with
+//    every slack counted as at least eps_fraction, see below). The iterate is centred for mu when the
 //    Newton decrement lambda^2 = -grad Phi . p has lambda^2 / 2 <= centering_tol * mu (the
 //    decrement of Phi / mu, the self-concordant scaling) or is at rounding level; the step is
 //    still taken, then mu <- max(mu_final / 2, min(mu_factor * mu, mu^mu_power)).
@@ -101,7 +102,9 @@
 // rounding level and an extra step did not halve the residual (then it lies in directions of
 // huge barrier curvature, where the rounding of the slacks limits it). Otherwise up to kkt_max_steps more
 // Newton steps at the final mu; if they do not reach it the status is Acceptable
-// (newton_kkt_residual_above_tol). The residual is in the message.
+// (newton_kkt_residual_above_tol). The residual is in the message. At the final mu, a level
+// whose Phi_mu fell by at most stall_fraction x m * mu over the last stall_steps steps ends as
+// Acceptable too (newton_stalled_at_final_mu).
 // m * mu is the duality gap of the barrier problem's central point (lambda_f = mu / (s det_f -
 // eps) are the multipliers of the orientation rows, each with complementarity lambda_f * slack_f
 // = mu): for a convex problem it bounds f - f*, here it bounds the complementarity of the
@@ -379,6 +382,8 @@ class NewtonBackend : public Backend {
     derivatives();
     double f = problem.objective(x.data());
     double mu;
+    // The duality-gap test m * mu <= tolerance * (1 + |f|): mu has reached its final level.
+    auto at_final_mu = [&] { return m * mu <= tol * (1 + std::abs(f)); };
     if (opt.mu_auto) {
       // The barrier's gradient with every slack counted as at least eps_fraction: a thin start's
       // few near-degenerate faces (camel-9770: min scaled det 1e-15) would otherwise dominate
@@ -664,7 +669,7 @@ class NewtonBackend : public Backend {
       // negative curvature capped (hessian = capped), or exact, with inertia correction; or every
       // face block PSD-projected (hessian = projected, or when the correction fails).
       for (int k = 0; k < 2 * n; ++k) g[k] = gf[k] + mu * gb[k];
-      pcg_tol_now = m * mu <= tol * (1 + std::abs(f)) ? std::min(opt.pcg_tol, opt.pcg_tol_final) : opt.pcg_tol;
+      pcg_tol_now = at_final_mu() ? std::min(opt.pcg_tol, opt.pcg_tol_final) : opt.pcg_tol;
       // Predictor: the first steps after a decrease of mu use the barrier Hessian of the previous
       // mu (the tangent of the central path: faces on their bounds shrink their slack by
       // mu_new / mu_old instead of overshooting into the bound).
@@ -832,13 +837,13 @@ class NewtonBackend : public Backend {
       // levels this way changed the path and cost steps more often than it saved them
       // (triceratops-2832 252 -> 374, dragon-9994 658 -> 744; homer-4930 242 -> 154).
       const int nl = static_cast<int>(phi_level.size());
-      const bool stalled = opt.stall_steps > 0 && eps_w >= eps && m * mu <= tol * (1 + std::abs(f)) &&
+      const bool stalled = opt.stall_steps > 0 && eps_w >= eps && at_final_mu() &&
                            nl > opt.stall_steps &&
                            phi_level[nl - 1 - opt.stall_steps] - phi_level.back() <= opt.stall_fraction * m * mu;
       if (stalled && !centred) ++stalls;
       const bool done_mu = centred || (!accepted && lam2 > 0) || stalled;
       if (done_mu) {
-        const bool gap_ok = m * mu <= tol * (1 + std::abs(f));
+        const bool gap_ok = at_final_mu();
         bool hold = false;  // centred at the final mu, but the KKT residual is above kkt_tol * tol
         if (gap_ok && eps_w >= eps && centred && opt.kkt_tol > 0) {
           if (accepted) derivatives(), fresh = true;
