@@ -66,7 +66,9 @@ TEST(LoopSubdivide, QuadruplesFacesKeepsGenusZeroAndShape) {
   for (int k : {1, 2}) {
     const TriMesh s = loop_subdivide(b, k);
     const int E = 3 * b.num_faces() / 2;
-    if (k == 1) EXPECT_EQ(s.num_vertices(), b.num_vertices() + E);
+    if (k == 1) {
+      EXPECT_EQ(s.num_vertices(), b.num_vertices() + E);
+    }
     EXPECT_EQ(s.num_faces(), b.num_faces() << (2 * k));
     const TopologyReport t = analyse_topology(s);
     EXPECT_TRUE(t.accepted) << k;
