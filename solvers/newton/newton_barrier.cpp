@@ -269,11 +269,7 @@ void BarrierModel::derivatives(const double* x, const double* E, double eps_w, b
     for (int q = 0; q < 36; ++q) out[kK + q] = K(q / 6, q % 6);
   }
 
-  std::fill(gb, gb + 2 * n_, 0.0);
-  for (int f = 0; f < m_; ++f) {
-    const double* in = S + static_cast<size_t>(f) * kFaceBlock;
-    for (int q = 0; q < 6; ++q) gb[2 * F(f, q / 2) + q % 2] -= in[kG + q] / in[0];
-  }
+  clipped_barrier_gradient(-std::numeric_limits<double>::infinity(), gb);  // no clipping: -sum G / c
   if (hb) assemble(project ? HessianMode::Projected : HessianMode::Exact, 1.0, nullptr, hb);
 }
 
