@@ -325,6 +325,38 @@ TEST(Newton, ReducedSolveGivesTheSameIteratesAsTheFullFactorization) {
   EXPECT_LT((sr.X - sf.X).cwiseAbs().maxCoeff(), 1e-5);
 }
 
+// Number after "key " in the message, as a double (-1 when absent).
+double message_number(const std::string& msg, const std::string& key) {
+  const auto at = msg.find(key + " ");
+  return at == std::string::npos ? -1 : std::atof(msg.c_str() + at + key.size() + 1);
+}
+
+// When the strong set at reduced_tol holds more than reduced_max_fraction of the vertices, the
+// threshold rises (up to reduced_tol_max) instead of falling back to the full factorization; the
+// steps are still the Newton steps to the CG tolerance, so the same optimum.
+TEST(Newton, ReducedSolveRaisesItsThresholdInsteadOfFactorizingEverything) {
+  const ActiveCase c = active_case();
+  SphereProblem p(c.mesh.F, c.target, 0.75);
+  auto b = create_backend("newton");
+  SolverOptions fixed, adaptive, full;
+  fixed.backend_options = {{"reduced_max_fraction", "0.05"}, {"reduced_tol_max", "1"}};
+  adaptive.backend_options = {{"reduced_max_fraction", "0.05"}, {"reduced_tol_max", "1e6"}};
+  full.backend_options = {{"reduced_tol", "0"}};
+  const SolverSummary sx = b->solve(p, c.start, fixed);
+  const SolverSummary sa = b->solve(p, c.start, adaptive);
+  const SolverSummary sf = b->solve(p, c.start, full);
+  ASSERT_EQ(sx.status, SolveStatus::Converged) << sx.message;
+  ASSERT_EQ(sa.status, SolveStatus::Converged) << sa.message;
+  ASSERT_EQ(sf.status, SolveStatus::Converged) << sf.message;
+  // with the fixed threshold the 5% cap sends (nearly) every step to the full factorization
+  const int fixed_reduced = message_count(sx.message, "reduced solves");
+  const int adaptive_reduced = message_count(sa.message, "reduced solves");
+  EXPECT_GT(adaptive_reduced, fixed_reduced) << sa.message << "\n" << sx.message;
+  EXPECT_GT(message_number(sa.message, "threshold up to"), 1.0) << sa.message;
+  EXPECT_TRUE(sa.certificate.valid);
+  EXPECT_NEAR(sa.final_objective, sf.final_objective, 1e-6 * std::abs(sf.final_objective));
+}
+
 TEST(Newton, IterationLimitIsReportedAndMapStaysValid) {
   const TriMesh m = shapes::bumpy_sphere(2, 0.3, 7u);
   const Points target = central_projection(m, surface_centroid(m));

@@ -66,8 +66,15 @@
 //    products) and the step is the Newton step to pcg_tol (an inexact Newton step; pcg_tol 1e-6
 //    gives frog-9555 the same 95 steps and objective as 1e-10 with 732 instead of 1335 CG
 //    iterations, so 1e-6 is the default), at the final mu to pcg_tol_final (1e-10).
-//    Falls back to the full factorization when |S| > reduced_max_fraction |V| (at the first mu
-//    levels), on a non-positive curvature d^T H d in CG, or when CG does not converge.
+//    When S holds more than reduced_max_fraction |V| (at the first mu levels, or every level of a
+//    thin start, all couplings are large), the threshold rises x3 at a time up to reduced_tol_max
+//    x sigma: CG then needs more iterations but the factor is of a smaller set (measured, 17
+//    shared meshes 313-13878 V, newton's steps to the end: from the barycentric start 32.4 ->
+//    28.1 s in all, frog-9555 2.61 -> 1.77 s with the same 97 steps, its 14 full factorizations
+//    of the first level gone; from the Laplacian start 23.3 s both; reduced_max_fraction 0.3
+//    instead of 0.7 made both slower, 35.8 and 38.4 s).
+//    Falls back to the full factorization when |S| is still above that, on a non-positive
+//    curvature d^T H d in CG, or when CG does not converge.
 //    reduced_projected = on (default): the same for the PSD-projected steps of the first phase,
 //    which were full factorizations (frog-9555: 13 of them, ~1 s of 3 s); measured frog 2.19 /
 //    2.12 s -> 1.75 / 1.67 s, bunny-1839 0.44 -> 0.39 s, the same iterates.
@@ -206,7 +213,7 @@ struct Options {
   double mu_init = 0, mu_init_factor = 1, mu_factor = 0.1, mu_power = 1, centering_tol = 1;
   double regularization = 1e-10, armijo = 1e-4, backtrack = 0.5, boundary_fraction = 0.9;
   double eps_start_fraction = 0.5;
-  double reduced_tol = 1, reduced_max_fraction = 0.7, pcg_tol = 1e-6, pcg_tol_final = 1e-10;
+  double reduced_tol = 1, reduced_tol_max = 100, reduced_max_fraction = 0.7, pcg_tol = 1e-6, pcg_tol_final = 1e-10;
   int pcg_max_iter = 100, projected_max_steps = 40, kkt_max_steps = 20, stall_steps = 20;
   double stall_fraction = 0.01;
   double kkt_tol = 1;
@@ -266,6 +273,7 @@ Options parse_options(const SolverOptions& so, std::vector<std::pair<std::string
   o.predictor_steps = static_cast<int>(r.integer("predictor_steps", 1, 0, 1000));
   o.eps_mu_boosts = static_cast<int>(r.integer("eps_mu_boosts", 6, 0, 100));
   o.reduced_tol = r.number("reduced_tol", 1, 0, 1e30);
+  o.reduced_tol_max = r.number("reduced_tol_max", 100, 0, 1e30);
   o.reduced_max_fraction = r.number("reduced_max_fraction", 0.7, 0, 1);
   o.pcg_tol = r.number("pcg_tol", 1e-6, above(0), 1);
   o.pcg_tol_final = r.number("pcg_tol_final", 1e-10, above(0), 1);
@@ -504,6 +512,7 @@ class NewtonBackend : public Backend {
     std::vector<int> sidx(n), sidx_prev, hs_map;
     bool hs_ready = false;  // Hs, hs_map and ls_red's analysis are those of sidx_prev
     int reduced_analyses = 0;
+    double reduced_thr_max = 0;  // the largest threshold a reduced solve used (x sigma)
     std::vector<std::array<double, 3>> winv(n);  // inverse 2x2 blocks of the weak vertices (a, b, c)
     SpMat Hs;
     int reduced_steps = 0, reduced_fallbacks = 0, pcg_iterations = 0;
@@ -524,17 +533,26 @@ class NewtonBackend : public Backend {
       for (int i = 0; i < n; ++i) sigma += std::abs(hfv[i]);
       sigma = std::max(sigma / n, 1e-8);
       model.face_coupling(coupling.data());
-      std::fill(sidx.begin(), sidx.end(), 0);
-      for (int i = 0; i < n; ++i)
-        if (hfv[i] <= 0) sidx[i] = 1;
       const Faces& F = problem.faces();
-      const double thr = opt.reduced_tol * sigma;
-      for (int k = 0; k < m; ++k)
-        if (coupling[k] > thr) sidx[F(k, 0)] = sidx[F(k, 1)] = sidx[F(k, 2)] = 1;
+      // The strong set for the threshold thr x sigma; thr from reduced_tol up by x3 (to
+      // reduced_tol_max) while it holds more than reduced_max_fraction of the vertices.
       int ns = 0;
+      double thr = opt.reduced_tol;
+      for (;;) {
+        std::fill(sidx.begin(), sidx.end(), 0);
+        for (int i = 0; i < n; ++i)
+          if (hfv[i] <= 0) sidx[i] = 1;
+        for (int k = 0; k < m; ++k)
+          if (coupling[k] > thr * sigma) sidx[F(k, 0)] = sidx[F(k, 1)] = sidx[F(k, 2)] = 1;
+        ns = static_cast<int>(std::count(sidx.begin(), sidx.end(), 1));
+        if (ns <= opt.reduced_max_fraction * n || 3 * thr > opt.reduced_tol_max) break;
+        thr *= 3;
+      }
+      ns = 0;
       for (int i = 0; i < n; ++i) sidx[i] = sidx[i] ? ns++ : -1;
-      if (debug_) std::fprintf(stderr, "reduced: %d strong vertices\n", ns);
+      if (debug_) std::fprintf(stderr, "reduced: %d strong vertices (threshold %.3g sigma)\n", ns, thr);
       if (ns > opt.reduced_max_fraction * n) return done(false);
+      reduced_thr_max = std::max(reduced_thr_max, thr);
       // H_SS pattern: every stored entry of H between two strong vertices; hs_map[k] = position in
       // H. Built and analysed again only when S changed since the last reduced solve.
       if (!(hs_ready && sidx == sidx_prev)) {
@@ -938,7 +956,7 @@ class NewtonBackend : public Backend {
         << fmt(max_delta) << " x the objective's curvature), projected " << projected_steps << " times; "
         << factorizations << " factorizations (" << refactor << " retries with more regularization); reduced solves "
         << reduced_steps << " (mean " << fmt(reduced_steps ? double(reduced_vertices) / reduced_steps : 0.0)
-        << " strong vertices, " << reduced_analyses << " analyses, " << pcg_iterations << " CG iterations in all, "
+        << " strong vertices, threshold up to " << fmt(reduced_thr_max) << " x sigma, " << reduced_analyses << " analyses, " << pcg_iterations << " CG iterations in all, "
         << reduced_fallbacks << " fallbacks); " << extrapolations << " extrapolation trials";
     if (opt.dual) msg << "; primal-dual Hessian, " << z_clamped << " multiplier clamps";
     if (stalls > 0) msg << "; stopped as stalled at the final mu (Phi fell by <= " << fmt(opt.stall_fraction)
