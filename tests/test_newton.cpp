@@ -298,9 +298,12 @@ TEST(Newton, PaperModeAndLinearFormGiveTheSameOptimum) {
 }
 
 // Number after "key " in the back-end's message (-1 when absent).
-int message_count(const std::string& msg, const std::string& key) {
+double message_number(const std::string& msg, const std::string& key) {
   const auto at = msg.find(key + " ");
-  return at == std::string::npos ? -1 : std::atoi(msg.c_str() + at + key.size() + 1);
+  return at == std::string::npos ? -1 : std::atof(msg.c_str() + at + key.size() + 1);
+}
+int message_count(const std::string& msg, const std::string& key) {
+  return static_cast<int>(message_number(msg, key));
 }
 
 // The reduced solve (Cholesky of the strongly coupled vertices only, conjugate gradients on the
@@ -323,12 +326,6 @@ TEST(Newton, ReducedSolveGivesTheSameIteratesAsTheFullFactorization) {
   EXPECT_NEAR(sr.iterations, sf.iterations, 2);
   ASSERT_EQ(sr.X.rows(), sf.X.rows());
   EXPECT_LT((sr.X - sf.X).cwiseAbs().maxCoeff(), 1e-5);
-}
-
-// Number after "key " in the message, as a double (-1 when absent).
-double message_number(const std::string& msg, const std::string& key) {
-  const auto at = msg.find(key + " ");
-  return at == std::string::npos ? -1 : std::atof(msg.c_str() + at + key.size() + 1);
 }
 
 // When the strong set at reduced_tol holds more than reduced_max_fraction of the vertices, the

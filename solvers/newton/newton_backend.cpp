@@ -68,11 +68,14 @@
 //    iterations, so 1e-6 is the default), at the final mu to pcg_tol_final (1e-10).
 //    When S holds more than reduced_max_fraction |V| (at the first mu levels, or every level of a
 //    thin start, all couplings are large), the threshold rises x3 at a time up to reduced_tol_max
-//    x sigma: CG then needs more iterations but the factor is of a smaller set (measured, 17
-//    shared meshes 313-13878 V, newton's steps to the end: from the barycentric start 32.4 ->
-//    28.1 s in all, frog-9555 2.61 -> 1.77 s with the same 97 steps, its 14 full factorizations
-//    of the first level gone; from the Laplacian start 23.3 s both; reduced_max_fraction 0.3
-//    instead of 0.7 made both slower, 35.8 and 38.4 s).
+//    x sigma: CG then needs more iterations but the factor is of a smaller set (measured with
+//    reduced_tol_max 1 and 100 interleaved, 17 shared meshes 313-13878 V: from the barycentric
+//    start 29.8 -> 26.3 s in all, frog-9555 2.21 -> 1.83 s with the same 97 steps, its 14 full
+//    factorizations of the first level gone; from the Laplacian start 25.5 -> 22.0 s;
+//    reduced_max_fraction 0.3 instead of 0.7 made both slower: results/newton/README.md, round 5).
+//    The strong block is always factorized by Eigen's simplicial LDL^T: CHOLMOD there (METIS or
+//    AMD ordering) was slower on nefertiti-49971 (35 / 43 against 55 steps in 30 s), its set S
+//    changing at almost every step, so that each factorization comes with a new analysis.
 //    Falls back to the full factorization when |S| is still above that, on a non-positive
 //    curvature d^T H d in CG, or when CG does not converge.
 //    reduced_projected = on (default): the same for the PSD-projected steps of the first phase,
@@ -512,6 +515,7 @@ class NewtonBackend : public Backend {
     std::vector<int> sidx(n), sidx_prev, hs_map;
     bool hs_ready = false;  // Hs, hs_map and ls_red's analysis are those of sidx_prev
     int reduced_analyses = 0;
+    double t_analysis = 0;  // building and analysing H_SS's pattern (part of t_fact)
     double reduced_thr_max = 0;  // the largest threshold a reduced solve used (x sigma)
     std::vector<std::array<double, 3>> winv(n);  // inverse 2x2 blocks of the weak vertices (a, b, c)
     SpMat Hs;
@@ -545,7 +549,7 @@ class NewtonBackend : public Backend {
         for (int k = 0; k < m; ++k)
           if (coupling[k] > thr * sigma) sidx[F(k, 0)] = sidx[F(k, 1)] = sidx[F(k, 2)] = 1;
         ns = static_cast<int>(std::count(sidx.begin(), sidx.end(), 1));
-        if (ns <= opt.reduced_max_fraction * n || 3 * thr > opt.reduced_tol_max) break;
+        if (ns <= opt.reduced_max_fraction * n || !(thr > 0) || 3 * thr > opt.reduced_tol_max) break;
         thr *= 3;
       }
       ns = 0;
@@ -556,6 +560,7 @@ class NewtonBackend : public Backend {
       // H_SS pattern: every stored entry of H between two strong vertices; hs_map[k] = position in
       // H. Built and analysed again only when S changed since the last reduced solve.
       if (!(hs_ready && sidx == sidx_prev)) {
+        const auto tan = Clock::now();
         const int* outer = H.outerIndexPtr();
         const int* inner = H.innerIndexPtr();
         std::vector<Eigen::Triplet<double>> trip;
@@ -577,6 +582,7 @@ class NewtonBackend : public Backend {
           ls_red->analyze(Hs);
         }
         sidx_prev = sidx, hs_ready = true, ++reduced_analyses;
+        t_analysis += std::chrono::duration<double>(Clock::now() - tan).count();
       }
       // Matrix values (as factor(): hb + hf on the diagonal + delta sigma I), delta loop.
       double* hv = H.valuePtr();
@@ -956,7 +962,7 @@ class NewtonBackend : public Backend {
         << fmt(max_delta) << " x the objective's curvature), projected " << projected_steps << " times; "
         << factorizations << " factorizations (" << refactor << " retries with more regularization); reduced solves "
         << reduced_steps << " (mean " << fmt(reduced_steps ? double(reduced_vertices) / reduced_steps : 0.0)
-        << " strong vertices, threshold up to " << fmt(reduced_thr_max) << " x sigma, " << reduced_analyses << " analyses, " << pcg_iterations << " CG iterations in all, "
+        << " strong vertices, threshold up to " << fmt(reduced_thr_max) << " x sigma, " << reduced_analyses << " analyses in " << fmt(t_analysis) << " s, " << pcg_iterations << " CG iterations in all, "
         << reduced_fallbacks << " fallbacks); " << extrapolations << " extrapolation trials";
     if (opt.dual) msg << "; primal-dual Hessian, " << z_clamped << " multiplier clamps";
     if (stalls > 0) msg << "; stopped as stalled at the final mu (Phi fell by <= " << fmt(opt.stall_fraction)
