@@ -15,7 +15,7 @@ target_link_libraries(sm_time_param PRIVATE sm_pipeline sm_experiment_common)
 
 # Native barrier-Newton back-end against Ipopt from the same start (results/newton/).
 add_executable(bench_newton bench_newton.cpp)
-target_link_libraries(bench_newton PRIVATE sm_pipeline)
+target_link_libraries(bench_newton PRIVATE sm_pipeline sm_revision)
 
 # The experiments runner: declared matrices (experiments/tables/*.json) of meshes x inits x back-ends.
 add_executable(sm_experiment experiment.cpp)

@@ -38,6 +38,7 @@
 #include "multilevel.hpp"
 #include "pipeline.hpp"
 #include "problem.hpp"
+#include "revision.hpp"
 #include "shapes.hpp"
 #include "solver.hpp"
 #include "topology.hpp"
@@ -221,6 +222,7 @@ int main(int argc, char** argv) {
         j["load_before"] = load_before;
         j["load_after"] = load_after;
         j["message"] = s.message;
+        j["revision"] = git_revision();
         nlohmann::json o = nlohmann::json::object();
         for (const auto& [k, v] : s.options_used) o[k] = v;
         j["options"] = o;
