@@ -101,6 +101,31 @@ TEST(Multilevel, StartIsCertifiedAndNewtonSolvesFromIt) {
   EXPECT_LT(problem.objective(r.X.data()), 5 * s.final_objective + 1e-9);
 }
 
+// The repair passes lift the thin faces that re-insertion leaves (vertices placed in tiny kernels
+// where the coarser map is compressed): the finest level's smallest scaled det rises, and the
+// start stays certified.
+TEST(Multilevel, RepairSweepsLiftTheThinFacesOfTheStart) {
+  const TriMesh m = tube();
+  const Points target = target_of(m);
+  MultilevelOptions o;
+  o.coarse_vertices = 150;
+  o.level_ratio = 3;
+  o.repair_sweeps = 0;
+  const InitResult plain = multilevel_init(m, target, o);
+  o.repair_sweeps = 20;
+  const InitResult repaired = multilevel_init(m, target, o);
+  ASSERT_TRUE(plain.success) << plain.message;
+  ASSERT_TRUE(repaired.success) << repaired.message;
+  ASSERT_EQ(repaired.method, InitMethod::Multilevel) << repaired.message;
+  EXPECT_TRUE(certify_sphere_map(m.F, repaired.X).valid);
+  const double scale = m.num_faces() / (8 * M_PI);
+  const double before = scale * min_floating_point_det(m.F, plain.X);
+  const double after = scale * min_floating_point_det(m.F, repaired.X);
+  EXPECT_GT(after, before);
+  EXPECT_LT(before, o.eps_fraction);  // the plain start is below the problem's bound ...
+  EXPECT_GT(after, o.eps_fraction);   // ... the repaired one above it
+}
+
 TEST(Multilevel, SmallMeshGetsTheAutoStart) {
   const TriMesh m = tube();
   MultilevelOptions o;
@@ -119,6 +144,12 @@ TEST(Multilevel, RefusesBadOptionsAndSizes) {
   EXPECT_THROW(multilevel_init(m, target, o), std::invalid_argument);
   o = {};
   o.backend = "no-such-solver";
+  EXPECT_THROW(multilevel_init(m, target, o), std::invalid_argument);
+  o = {};
+  o.repair_sweeps = -1;
+  EXPECT_THROW(multilevel_init(m, target, o), std::invalid_argument);
+  o = {};
+  o.repair_factor = 0;
   EXPECT_THROW(multilevel_init(m, target, o), std::invalid_argument);
   o = {};
   EXPECT_THROW(multilevel_init(m, target.topRows(10), o), std::invalid_argument);

@@ -257,6 +257,33 @@ void centring_sweeps(const Faces& F, const std::vector<int>& movable, int sweeps
     }
 }
 
+// Up to `sweeps` centring passes without target pull over the vertices of the faces whose scaled
+// det (x |F| / (8 pi)) is below bound, recomputed before each pass; stops when there is none.
+// Returns the number of such faces left.
+int repair_thin_faces(const Faces& F, double bound, int sweeps, const Points& target, Points& X) {
+  const double scale = static_cast<double>(F.rows()) / (8 * M_PI);
+  std::vector<char> mark(static_cast<size_t>(X.rows()));
+  std::vector<int> movable;
+  int thin = 0;
+  for (int sweep = 0;; ++sweep) {
+    std::fill(mark.begin(), mark.end(), 0);
+    thin = 0;
+    for (int f = 0; f < F.rows(); ++f) {
+      const Tri t = face_of(F, f);
+      if (scale * row(X, t[0]).dot(row(X, t[1]).cross(row(X, t[2]))) < bound) {
+        ++thin;
+        for (const int v : t) mark[v] = 1;
+      }
+    }
+    if (thin == 0 || sweep == sweeps) break;
+    movable.clear();
+    for (int v = 0; v < X.rows(); ++v)
+      if (mark[v]) movable.push_back(v);
+    centring_sweeps(F, movable, 1, target, 0.0, X);
+  }
+  return thin;
+}
+
 // min_f det_f x |F| / (8 pi) (the scaled det eq. 10 bounds) and objective eq. 8 of a level map,
 // for SM_MULTILEVEL_DEBUG.
 void print_level(const char* what, const Faces& F, const Points& X, const Points& target) {
@@ -302,6 +329,8 @@ InitResult multilevel_init(const TriMesh& mesh, const Points& target, const Mult
   if (options.coarse_vertices < 4) throw std::invalid_argument("multilevel_init: coarse_vertices must be >= 4");
   if (!(options.level_eps_factor >= 1)) throw std::invalid_argument("multilevel_init: level_eps_factor must be >= 1");
   if (options.centring_sweeps < 0) throw std::invalid_argument("multilevel_init: centring_sweeps must be >= 0");
+  if (options.repair_sweeps < 0) throw std::invalid_argument("multilevel_init: repair_sweeps must be >= 0");
+  if (!(options.repair_factor > 0)) throw std::invalid_argument("multilevel_init: repair_factor must be > 0");
   if (!(options.level_ratio > 1)) throw std::invalid_argument("multilevel_init: level_ratio must be > 1");
   auto backend = create_backend(options.backend);
   if (!backend) throw std::invalid_argument("multilevel_init: back-end '" + options.backend + "' is not compiled in");
@@ -369,6 +398,14 @@ InitResult multilevel_init(const TriMesh& mesh, const Points& target, const Mult
       centring_sweeps(F, movable, options.centring_sweeps, level_target,
                       options.target_pull * static_cast<double>(verts.size()) / (4 * M_PI), Xl);
       if (debug) print_level("swept", F, Xl, level_target);
+      if (options.repair_sweeps > 0) {
+        const double bound = options.repair_factor * (pm.steps_left() > 0 ? level_eps : options.eps_fraction);
+        const int left = repair_thin_faces(F, bound, options.repair_sweeps, level_target, Xl);
+        if (debug) {
+          std::fprintf(stderr, "multilevel: %d faces left below %.3g after the repair sweeps\n", left, bound);
+          print_level("repaired", F, Xl, level_target);
+        }
+      }
       if (pm.steps_left() > 0) {  // the input mesh itself is left to the caller's back-end
         Xl = solve_level(*backend, F, level_target, Xl, level_eps, options.level_tolerance,
                          options.level_max_iterations, iterations, status);

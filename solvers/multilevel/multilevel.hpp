@@ -46,6 +46,14 @@ struct MultilevelOptions {
   double target_pull = 1.0;
   int centring_sweeps = 3;         ///< Gauss-Seidel centring passes over the re-inserted vertices and
                                    ///< the vertices they split from, after each level's insertions
+  /// Then up to repair_sweeps centring passes without target pull over the vertices of the faces
+  /// whose scaled det is below repair_factor x the level's bound (the coarse levels' eps, or
+  /// eps_fraction on the input mesh), the set recomputed before each pass, until none is left:
+  /// re-inserted vertices land in tiny kernels where the coarser map is compressed, and a
+  /// barrier back-end then spends its steps raising its working bound (frog-152850: min scaled
+  /// det 4.9e-5 after the sweeps, 1.4e-3 after 20 repair passes). 0: off.
+  int repair_sweeps = 20;
+  double repair_factor = 2.0;
   InitOptions coarse_init;         ///< options of the auto start of the coarsest mesh
 };
 
