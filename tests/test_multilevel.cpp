@@ -23,6 +23,14 @@ TriMesh tube() { return shapes::bent_tube(90, 20, 8.0, 0.3, 4.0); }  // v^0 fold
 
 Points target_of(const TriMesh& m) { return central_projection(m, surface_centroid(m)); }
 
+// Levels of 150, 450, ... vertices on the tube: several insertion levels in a short test.
+MultilevelOptions small_levels() {
+  MultilevelOptions o;
+  o.coarse_vertices = 150;
+  o.level_ratio = 3;
+  return o;
+}
+
 TEST(CollapseSequence, ReplaysToAClosedGenusZeroMeshOfTheTargetSize) {
   const TriMesh m = tube();
   DecimateOptions o;
@@ -76,9 +84,7 @@ TEST(CollapseSequence, RefusesATargetOutOfRange) {
 TEST(Multilevel, StartIsCertifiedAndNewtonSolvesFromIt) {
   const TriMesh m = tube();
   const Points target = target_of(m);
-  MultilevelOptions o;
-  o.coarse_vertices = 150;
-  o.level_ratio = 3;
+  const MultilevelOptions o = small_levels();
   const InitResult r = multilevel_init(m, target, o);
   ASSERT_TRUE(r.success) << r.message;
   EXPECT_EQ(r.method, InitMethod::Multilevel) << r.message;
@@ -107,9 +113,7 @@ TEST(Multilevel, StartIsCertifiedAndNewtonSolvesFromIt) {
 TEST(Multilevel, RepairSweepsLiftTheThinFacesOfTheStart) {
   const TriMesh m = tube();
   const Points target = target_of(m);
-  MultilevelOptions o;
-  o.coarse_vertices = 150;
-  o.level_ratio = 3;
+  MultilevelOptions o = small_levels();
   o.repair_sweeps = 0;
   const InitResult plain = multilevel_init(m, target, o);
   o.repair_sweeps = 20;
