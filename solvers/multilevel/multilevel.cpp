@@ -235,32 +235,31 @@ void compact_level(const ProgressiveMesh& pm, int n, Faces& F, std::vector<int>&
   }
 }
 
-// Gauss-Seidel centring: each listed vertex (indices of the compact level mesh F) moves towards
-// the analytic centre of the kernel of its ring (centre_in_kernel); a move that the exact
-// predicate does not confirm is undone, so the map stays valid.
-void centring_sweeps(const Faces& F, const std::vector<int>& movable, int sweeps, const Points& target, double pull,
-                     Points& X) {
-  const int n = static_cast<int>(X.rows());
-  std::vector<std::vector<int>> vf(static_cast<size_t>(n));
-  for (int f = 0; f < F.rows(); ++f)
-    for (int k = 0; k < 3; ++k) vf[F(f, k)].push_back(f);
+// Gauss-Seidel centring: each listed vertex (indices of the compact level mesh F, whose
+// vertex-face lists are vf) moves towards the analytic centre of the kernel of its ring
+// (centre_in_kernel); a move that the exact predicate does not confirm is undone, so the map
+// stays valid.
+void centring_sweeps(const Faces& F, const VertexFaces& vf, const std::vector<int>& movable,
+                     int sweeps, const Points& target, double pull, Points& X) {
   std::vector<Vec3> normals;
   for (int sweep = 0; sweep < sweeps; ++sweep)
     for (const int v : movable) {
+      const int* begin = vf.idx.data() + vf.ptr[v];
+      const int* end = vf.idx.data() + vf.ptr[v + 1];
       normals.clear();
-      for (const int f : vf[v]) normals.push_back(normal_opposite(face_of(F, f), v, X));
+      for (const int* f = begin; f != end; ++f) normals.push_back(normal_opposite(face_of(F, *f), v, X));
       const Vec3 old = row(X, v);
       if (!(min_det(normals, old) > 0)) continue;
       X.row(v) = centre_in_kernel(normals, old, 3, row(target, v), pull).transpose();
-      if (!std::all_of(vf[v].begin(), vf[v].end(), [&](int f) { return positive(face_of(F, f), X); }))
-        X.row(v) = old.transpose();
+      if (!std::all_of(begin, end, [&](int f) { return positive(face_of(F, f), X); })) X.row(v) = old.transpose();
     }
 }
 
 // Up to `sweeps` centring passes without target pull over the vertices of the faces whose scaled
 // det (x |F| / (8 pi)) is below bound, recomputed before each pass; stops when there is none.
 // Returns the number of such faces left.
-int repair_thin_faces(const Faces& F, double bound, int sweeps, const Points& target, Points& X) {
+int repair_thin_faces(const Faces& F, const VertexFaces& vf, double bound, int sweeps,
+                      const Points& target, Points& X) {
   const double scale = static_cast<double>(F.rows()) / (8 * M_PI);
   std::vector<char> mark(static_cast<size_t>(X.rows()));
   std::vector<int> movable;
@@ -269,17 +268,16 @@ int repair_thin_faces(const Faces& F, double bound, int sweeps, const Points& ta
     std::fill(mark.begin(), mark.end(), 0);
     thin = 0;
     for (int f = 0; f < F.rows(); ++f) {
-      const Tri t = face_of(F, f);
-      if (scale * row(X, t[0]).dot(row(X, t[1]).cross(row(X, t[2]))) < bound) {
+      if (scale * det3(X.row(F(f, 0)).data(), X.row(F(f, 1)).data(), X.row(F(f, 2)).data()) < bound) {
         ++thin;
-        for (const int v : t) mark[v] = 1;
+        for (int k = 0; k < 3; ++k) mark[F(f, k)] = 1;
       }
     }
     if (thin == 0 || sweep == sweeps) break;
     movable.clear();
     for (int v = 0; v < X.rows(); ++v)
       if (mark[v]) movable.push_back(v);
-    centring_sweeps(F, movable, 1, target, 0.0, X);
+    centring_sweeps(F, vf, movable, 1, target, 0.0, X);
   }
   return thin;
 }
@@ -395,12 +393,13 @@ InitResult multilevel_init(const TriMesh& mesh, const Points& target, const Mult
         if (touched[verts[i]]) movable.push_back(static_cast<int>(i));
       const Points level_target = gather(target, verts);
       if (debug) print_level("inserted", F, Xl, level_target);
-      centring_sweeps(F, movable, options.centring_sweeps, level_target,
+      const VertexFaces vf = vertex_faces(F, static_cast<int>(verts.size()));
+      centring_sweeps(F, vf, movable, options.centring_sweeps, level_target,
                       options.target_pull * static_cast<double>(verts.size()) / (4 * M_PI), Xl);
       if (debug) print_level("swept", F, Xl, level_target);
       if (options.repair_sweeps > 0) {
         const double bound = options.repair_factor * (pm.steps_left() > 0 ? level_eps : options.eps_fraction);
-        const int left = repair_thin_faces(F, bound, options.repair_sweeps, level_target, Xl);
+        const int left = repair_thin_faces(F, vf, bound, options.repair_sweeps, level_target, Xl);
         if (debug) {
           std::fprintf(stderr, "multilevel: %d faces left below %.3g after the repair sweeps\n", left, bound);
           print_level("repaired", F, Xl, level_target);
