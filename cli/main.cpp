@@ -37,6 +37,13 @@ void check_output_dir(const std::string& path) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw IOError(path + ": output directory " + dir.string() + " does not exist");
   if (access(dir.c_str(), W_OK) != 0) throw IOError(path + ": output directory " + dir.string() + " is not writable");
+  if (fs::is_directory(path, ec)) throw IOError(path + ": is a directory, not an output file");
+}
+
+// OUT (or --stats) naming one of the input files would overwrite it.
+bool same_file(const std::string& a, const std::string& b) {
+  std::error_code ec;
+  return fs::exists(a, ec) && fs::exists(b, ec) && fs::equivalent(a, b, ec);
 }
 
 int cmd_info(const std::string& in, bool json) {
@@ -88,12 +95,10 @@ int cmd_info(const std::string& in, bool json) {
 
 int cmd_check(const std::string& in, const std::string& sphere) {
   LoadedMesh lm = load_and_check_mesh(in);
-  TriMesh sm = read_mesh(sphere);
-  if (sm.num_vertices() != lm.mesh.num_vertices())
-    throw InputError(sphere + ": has " + std::to_string(sm.num_vertices()) + " vertices, " + in + " has " +
-                     std::to_string(lm.mesh.num_vertices()));
-  // The certificate is of IN's (outward-oriented) faces with SPHERE's positions.
-  const Certificate c = certify_sphere_map(lm.mesh.F, sm.V);
+  // SPHERE must have IN's vertex order and faces (as param -o writes it, and as morph --sphere-a
+  // and param --start require); the certificate is of those faces with SPHERE's positions.
+  const Points X = read_sphere_map(sphere, lm.mesh, in);
+  const Certificate c = certify_sphere_map(lm.mesh.F, X);
   std::cout << "certificate of " << sphere << " as a spherical map of " << in << "\n" << c.report();
   return c.valid ? kOk : kSolveFailed;
 }
@@ -183,6 +188,12 @@ int cmd_param(const ParamArgs& a) {
   }
   check_output_dir(a.output);
   if (!a.stats.empty()) check_output_dir(a.stats);
+  for (const std::string& in : {a.input, a.start})
+    for (const std::string& out : {a.output, a.stats})
+      if (!in.empty() && !out.empty() && same_file(in, out)) {
+        std::cerr << "spheremorph: " << out << ": is the input file " << in << "; refusing to overwrite it\n";
+        return kUsage;
+      }
 
   ParamRequest req = param_request(a);
   Progress progress(!a.quiet && isatty(STDERR_FILENO));

@@ -1,9 +1,10 @@
 #include "mesh_io.hpp"
 
-#include <OpenMesh/Core/IO/MeshIO.hh>
-#include <OpenMesh/Core/IO/importer/BaseImporter.hh>
-
 #include <algorithm>
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <map>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
@@ -11,6 +12,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <random>
 #include <sstream>
 
@@ -20,83 +22,23 @@ namespace sm {
 namespace {
 
 namespace fs = std::filesystem;
-using OpenMesh::EdgeHandle;
-using OpenMesh::FaceHandle;
-using OpenMesh::HalfedgeHandle;
-using OpenMesh::VertexHandle;
 
-// Records what a reader hands over, without building any topology (OpenMesh's own meshes drop
-// faces that would make them non-manifold; the checks must see those faces).
-class SoupImporter : public OpenMesh::IO::BaseImporter {
- public:
+// The readers below are strict and self-contained: OpenMesh's readers (used before) parse
+// coordinates as float, silently drop or repair malformed faces, ignore data beyond the declared
+// counts, read uninitialised indices from malformed OFF face lines, and loop without end or
+// allocate without bound on some truncated PLY and OFF headers. Every problem here is an
+// InputError naming the file, the line (text formats) and what is wrong; nothing is merged,
+// dropped or repaired, except that STL's unshared facet corners are merged by exact position
+// (STL has no vertex indices).
+struct Soup {
   std::vector<Eigen::Vector3d> points;
   std::vector<std::vector<int>> polygons;
-  std::string error;
-
-  VertexHandle add_vertex(const OpenMesh::Vec3f& p) override {
-    return add_vertex(OpenMesh::Vec3d(p[0], p[1], p[2]));
-  }
-  VertexHandle add_vertex(const OpenMesh::Vec3d& p) override {
-    points.emplace_back(p[0], p[1], p[2]);
-    return VertexHandle(static_cast<int>(points.size()) - 1);
-  }
-  VertexHandle add_vertex() override { return add_vertex(OpenMesh::Vec3d(0, 0, 0)); }
-  HalfedgeHandle add_edge(VertexHandle, VertexHandle) override { return HalfedgeHandle(); }
-  FaceHandle add_face(const VHandles& idx) override {
-    std::vector<int> poly;
-    poly.reserve(idx.size());
-    for (const auto& h : idx) {
-      if (h.idx() < 0 || h.idx() >= static_cast<int>(points.size())) {
-        if (error.empty())
-          error = "face " + std::to_string(polygons.size()) + " refers to vertex " +
-                  std::to_string(h.idx()) + ", out of range (0.." +
-                  std::to_string(static_cast<long>(points.size()) - 1) + ")";
-      }
-      poly.push_back(h.idx());
-    }
-    polygons.push_back(std::move(poly));
-    return FaceHandle(static_cast<int>(polygons.size()) - 1);
-  }
-  FaceHandle add_face(HalfedgeHandle) override { return FaceHandle(); }
-  void add_face_texcoords(FaceHandle, VertexHandle, const std::vector<OpenMesh::Vec2f>&) override {}
-  void add_face_texcoords(FaceHandle, VertexHandle, const std::vector<OpenMesh::Vec3f>&) override {}
-  void set_face_texindex(FaceHandle, int) override {}
-  void set_point(VertexHandle v, const OpenMesh::Vec3f& p) override {
-    if (v.idx() >= 0 && v.idx() < static_cast<int>(points.size())) points[v.idx()] = Eigen::Vector3d(p[0], p[1], p[2]);
-  }
-  void set_halfedge(VertexHandle, HalfedgeHandle) override {}
-  void set_normal(VertexHandle, const OpenMesh::Vec3f&) override {}
-  void set_normal(VertexHandle, const OpenMesh::Vec3d&) override {}
-  void set_color(VertexHandle, const OpenMesh::Vec3uc&) override {}
-  void set_color(VertexHandle, const OpenMesh::Vec4uc&) override {}
-  void set_color(VertexHandle, const OpenMesh::Vec3f&) override {}
-  void set_color(VertexHandle, const OpenMesh::Vec4f&) override {}
-  void set_texcoord(VertexHandle, const OpenMesh::Vec2f&) override {}
-  void set_status(VertexHandle, const OpenMesh::Attributes::StatusInfo&) override {}
-  void set_next(HalfedgeHandle, HalfedgeHandle) override {}
-  void set_face(HalfedgeHandle, FaceHandle) override {}
-  void request_face_texcoords2D() override {}
-  void set_texcoord(HalfedgeHandle, const OpenMesh::Vec2f&) override {}
-  void set_texcoord(VertexHandle, const OpenMesh::Vec3f&) override {}
-  void set_texcoord(HalfedgeHandle, const OpenMesh::Vec3f&) override {}
-  void set_status(HalfedgeHandle, const OpenMesh::Attributes::StatusInfo&) override {}
-  void set_color(EdgeHandle, const OpenMesh::Vec3uc&) override {}
-  void set_color(EdgeHandle, const OpenMesh::Vec4uc&) override {}
-  void set_color(EdgeHandle, const OpenMesh::Vec3f&) override {}
-  void set_color(EdgeHandle, const OpenMesh::Vec4f&) override {}
-  void set_status(EdgeHandle, const OpenMesh::Attributes::StatusInfo&) override {}
-  void set_normal(FaceHandle, const OpenMesh::Vec3f&) override {}
-  void set_normal(FaceHandle, const OpenMesh::Vec3d&) override {}
-  void set_color(FaceHandle, const OpenMesh::Vec3uc&) override {}
-  void set_color(FaceHandle, const OpenMesh::Vec4uc&) override {}
-  void set_color(FaceHandle, const OpenMesh::Vec3f&) override {}
-  void set_color(FaceHandle, const OpenMesh::Vec4f&) override {}
-  void set_status(FaceHandle, const OpenMesh::Attributes::StatusInfo&) override {}
-  void add_texture_information(int, std::string) override {}
-  size_t n_vertices() const override { return points.size(); }
-  size_t n_faces() const override { return polygons.size(); }
-  size_t n_edges() const override { return 0; }
 };
+
+[[noreturn]] void fail(const std::string& path, const std::string& why) { throw InputError(path + ": " + why); }
+[[noreturn]] void fail_line(const std::string& path, long line, const std::string& why) {
+  fail(path, "line " + std::to_string(line) + ": " + why);
+}
 
 std::string lower_extension(const std::string& path) {
   std::string ext = fs::path(path).extension().string();
@@ -104,139 +46,504 @@ std::string lower_extension(const std::string& path) {
   return ext;
 }
 
-// OpenMesh's readers parse coordinates as float and read past the end of a truncated OFF file
-// without an error. For the ASCII formats a second, light scan of the text recovers every
-// coordinate in double precision (the sphere maps this program writes must read back bit-exact),
-// and checks declared counts against what is really there.
-struct TextScan {
-  bool done = false;                  // the format was scanned; positions below are authoritative
-  std::vector<Eigen::Vector3d> points;
-  long declared_vertices = -1, declared_faces = -1;
-  long face_lines = -1;               // OFF: non-empty lines after the vertex block
-};
+std::string short_number(double v) {
+  std::ostringstream os;
+  os << std::setprecision(3) << v;
+  return os.str();
+}
 
-bool parse_double(const std::string& tok, double& out) {
+std::vector<std::string> tokens(const std::string& line) {
+  std::vector<std::string> t;
+  std::istringstream ls(line);
+  std::string w;
+  while (ls >> w) t.push_back(w);
+  return t;
+}
+
+bool parse_real(const std::string& tok, double& out) {
   if (tok.empty()) return false;
   char* end = nullptr;
   out = std::strtod(tok.c_str(), &end);
   return end && *end == '\0';
 }
 
-[[noreturn]] void bad_vertex(const std::string& path, long line, long index, const std::string& why) {
-  throw InputError(path + ": line " + std::to_string(line) + ": vertex " + std::to_string(index) + " " + why);
+// A decimal integer (optional sign, digits only) that fits in a long.
+bool parse_integer(const std::string& tok, long& out) {
+  size_t k = (!tok.empty() && (tok[0] == '-' || tok[0] == '+')) ? 1 : 0;
+  if (k == tok.size() || tok.size() - k > 18) return false;
+  for (size_t q = k; q < tok.size(); ++q)
+    if (!std::isdigit(static_cast<unsigned char>(tok[q]))) return false;
+  out = std::stol(tok);
+  return true;
 }
 
-Eigen::Vector3d parse_point(const std::string& path, long lineno, long index, std::istringstream& ls) {
+Eigen::Vector3d parse_point(const std::string& path, long line, long index, const std::vector<std::string>& t,
+                            size_t first) {
+  if (t.size() < first + 3)
+    fail_line(path, line, "vertex " + std::to_string(index) + " has fewer than 3 coordinates");
   Eigen::Vector3d p;
   for (int k = 0; k < 3; ++k) {
-    std::string tok;
-    if (!(ls >> tok)) bad_vertex(path, lineno, index, "has fewer than 3 coordinates");
-    if (!parse_double(tok, p[k])) bad_vertex(path, lineno, index, "has a malformed coordinate '" + tok + "'");
-    if (!std::isfinite(p[k])) bad_vertex(path, lineno, index, "has a non-finite coordinate '" + tok + "'");
+    const std::string& tok = t[first + k];
+    if (!parse_real(tok, p[k]))
+      fail_line(path, line, "vertex " + std::to_string(index) + " has a malformed coordinate '" + tok + "'");
+    if (!std::isfinite(p[k]))
+      fail_line(path, line, "vertex " + std::to_string(index) + " has a non-finite coordinate '" + tok + "'");
   }
   return p;
 }
 
-void strip_comment(std::string& line) {
-  auto hash = line.find('#');
-  if (hash != std::string::npos) line.resize(hash);
-}
-
-// Reads ts.declared_vertices non-empty lines of "x y z ..." (comments after '#' ignored).
-void read_vertex_block(const std::string& path, std::istream& in, long& lineno, TextScan& ts) {
-  std::string line;
-  while (static_cast<long>(ts.points.size()) < ts.declared_vertices && std::getline(in, line)) {
-    ++lineno;
-    strip_comment(line);
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    std::istringstream ls(line);
-    ts.points.push_back(parse_point(path, lineno, static_cast<long>(ts.points.size()), ls));
+// Text lines with numbers, '\r' and (when hash_comments) everything from '#' removed; blank lines skipped.
+class LineReader {
+ public:
+  LineReader(std::istream& in, bool hash_comments) : in_(in), hash_(hash_comments) {}
+  bool next(std::string& line) {
+    while (std::getline(in_, line)) {
+      ++no_;
+      if (hash_) {
+        const auto h = line.find('#');
+        if (h != std::string::npos) line.resize(h);
+      }
+      if (line.find_first_not_of(" \t\r\f\v") != std::string::npos) return true;
+    }
+    return false;
   }
-  if (static_cast<long>(ts.points.size()) < ts.declared_vertices)
-    throw InputError(path + ": truncated: header declares " + std::to_string(ts.declared_vertices) + " vertices, " +
-                     std::to_string(ts.points.size()) + " present");
+  long line() const { return no_; }
+
+ private:
+  std::istream& in_;
+  bool hash_;
+  long no_ = 0;
+};
+
+// A vertex index of a face, 0-based, checked against nv.
+int face_index(const std::string& path, long line, long face, const std::string& tok, long nv) {
+  long i = 0;
+  if (!parse_integer(tok, i)) fail_line(path, line, "face " + std::to_string(face) + " has a malformed vertex index '" + tok + "'");
+  if (i < 0 || i >= nv)
+    fail_line(path, line, "face " + std::to_string(face) + " refers to vertex " + tok + ", out of range (0.." +
+                              std::to_string(nv - 1) + ")");
+  return static_cast<int>(i);
 }
 
-TextScan scan_text(const std::string& path, const std::string& ext) {
-  TextScan ts;
+void check_count(const std::string& path, long count, const char* what, std::uintmax_t file_size) {
+  // every record takes at least one byte: a larger count is a corrupt header, not a big mesh
+  if (count < 0 || static_cast<std::uintmax_t>(count) > file_size)
+    fail(path, std::string("header declares ") + std::to_string(count) + " " + what + ", impossible in a file of " +
+                   std::to_string(file_size) + " bytes");
+}
+
+Soup read_obj(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  LineReader lr(in, true);
+  Soup s;
+  std::vector<long> face_line;
+  std::string line;
+  while (lr.next(line)) {
+    const auto t = tokens(line);
+    if (t[0] == "v") {
+      s.points.push_back(parse_point(path, lr.line(), static_cast<long>(s.points.size()), t, 1));
+    } else if (t[0] == "f") {
+      const long face = static_cast<long>(s.polygons.size());
+      if (t.size() < 4)
+        fail_line(path, lr.line(), "face " + std::to_string(face) + " has " + std::to_string(t.size() - 1) +
+                                       " corners (at least 3 needed)");
+      std::vector<int> poly;
+      for (size_t k = 1; k < t.size(); ++k) {
+        const std::string v = t[k].substr(0, t[k].find('/'));  // "v", "v/vt", "v//vn", "v/vt/vn"
+        long i = 0;
+        if (!parse_integer(v, i))
+          fail_line(path, lr.line(), "face " + std::to_string(face) + " has a malformed vertex index '" + t[k] + "'");
+        if (i == 0) fail_line(path, lr.line(), "face " + std::to_string(face) + " has vertex index 0 (OBJ indices start at 1)");
+        const long idx = i > 0 ? i - 1 : static_cast<long>(s.points.size()) + i;  // negative: relative to the end
+        if (idx < 0 || idx > std::numeric_limits<int>::max())
+          fail_line(path, lr.line(), "face " + std::to_string(face) + " refers to vertex " + v + ", out of range");
+        poly.push_back(static_cast<int>(idx));
+      }
+      s.polygons.push_back(std::move(poly));
+      face_line.push_back(lr.line());
+    }
+    // vt, vn, vp, g, o, s, usemtl, mtllib, l, p, ...: not part of the surface
+  }
+  const long nv = static_cast<long>(s.points.size());
+  for (size_t f = 0; f < s.polygons.size(); ++f)
+    for (int i : s.polygons[f])
+      if (i >= nv)
+        fail_line(path, face_line[f], "face " + std::to_string(f) + " refers to vertex " + std::to_string(i + 1) +
+                                          ", out of range (1.." + std::to_string(nv) + ")");
+  return s;
+}
+
+Soup read_off(const std::string& path, std::uintmax_t file_size) {
+  std::ifstream in(path, std::ios::binary);
+  LineReader lr(in, true);
+  std::string line;
+  if (!lr.next(line)) fail(path, "contains no OFF header");
+  auto t = tokens(line);
+  const std::string kw = t[0];
+  // [ST][C][N]OFF: per-vertex texture coordinates, colours, normals after x y z (ignored here)
+  const bool off_kw = kw.size() >= 3 && kw.compare(kw.size() - 3, 3, "OFF") == 0 &&
+                      kw.find_first_not_of("STCNOF") == std::string::npos;
+  if (!off_kw) {
+    if (kw.find("OFF") != std::string::npos)
+      fail_line(path, lr.line(), "OFF variant '" + kw + "' is not supported (4D, n-D and BINARY OFF are not read)");
+    fail_line(path, lr.line(), "not an OFF file (the first keyword is '" + kw + "', expected OFF)");
+  }
+  t.erase(t.begin());
+  if (!t.empty() && t[0] == "BINARY") fail_line(path, lr.line(), "binary OFF is not supported");
+  if (t.empty()) {
+    if (!lr.next(line)) fail(path, "truncated OFF header (expected vertex and face counts)");
+    t = tokens(line);
+  }
+  long nv = 0, nf = 0, ne = 0;
+  if (t.size() < 2 || t.size() > 3 || !parse_integer(t[0], nv) || !parse_integer(t[1], nf) ||
+      (t.size() == 3 && !parse_integer(t[2], ne)))
+    fail_line(path, lr.line(), "malformed OFF counts '" + line + "' (expected: vertices faces [edges])");
+  check_count(path, nv, "vertices", file_size);
+  check_count(path, nf, "faces", file_size);
+  Soup s;
+  s.points.reserve(static_cast<size_t>(nv));
+  for (long i = 0; i < nv; ++i) {
+    if (!lr.next(line))
+      fail(path, "truncated: header declares " + std::to_string(nv) + " vertices, " + std::to_string(i) + " present");
+    s.points.push_back(parse_point(path, lr.line(), i, tokens(line), 0));
+  }
+  s.polygons.reserve(static_cast<size_t>(nf));
+  for (long f = 0; f < nf; ++f) {
+    if (!lr.next(line))
+      fail(path, "truncated: header declares " + std::to_string(nf) + " faces, " + std::to_string(f) + " present");
+    t = tokens(line);
+    long k = 0;
+    if (!parse_integer(t[0], k)) {
+      double x = 0;
+      fail_line(path, lr.line(), "face " + std::to_string(f) + " has a malformed corner count '" + t[0] + "'" +
+                                     (parse_real(t[0], x) ? " (more vertex lines than the " + std::to_string(nv) + " declared?)" : ""));
+    }
+    if (k < 3) fail_line(path, lr.line(), "face " + std::to_string(f) + " has " + std::to_string(k) + " corners (at least 3 needed)");
+    if (static_cast<long>(t.size()) - 1 < k)
+      fail_line(path, lr.line(), "face " + std::to_string(f) + " declares " + std::to_string(k) + " corners but lists " +
+                                     std::to_string(t.size() - 1) + " (truncated face line?)");
+    std::vector<int> poly;
+    for (long q = 1; q <= k; ++q) poly.push_back(face_index(path, lr.line(), f, t[q], nv));
+    s.polygons.push_back(std::move(poly));  // values after the indices: a face colour (ignored)
+  }
+  if (lr.next(line)) fail_line(path, lr.line(), "data after the " + std::to_string(nf) + " declared faces");
+  return s;
+}
+
+// PLY (ascii, binary_little_endian, binary_big_endian 1.0).
+struct PlyProperty {
+  bool list = false;
+  std::string count_type, type, name;
+};
+struct PlyElement {
+  std::string name;
+  long count = 0;
+  std::vector<PlyProperty> props;
+};
+
+int ply_type_size(const std::string& t) {
+  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+  if (t == "int" || t == "uint" || t == "int32" || t == "uint32" || t == "float" || t == "float32") return 4;
+  if (t == "double" || t == "float64") return 8;
+  return 0;
+}
+
+// A binary PLY value of type t at p (size checked by the caller), as double.
+double ply_binary_value(const unsigned char* p, const std::string& t, bool swap) {
+  unsigned char b[8];
+  const int n = ply_type_size(t);
+  for (int k = 0; k < n; ++k) b[k] = swap ? p[n - 1 - k] : p[k];
+  auto get = [&](auto v) {
+    std::memcpy(&v, b, sizeof v);
+    return static_cast<double>(v);
+  };
+  if (t == "char" || t == "int8") return get(std::int8_t());
+  if (t == "uchar" || t == "uint8") return get(std::uint8_t());
+  if (t == "short" || t == "int16") return get(std::int16_t());
+  if (t == "ushort" || t == "uint16") return get(std::uint16_t());
+  if (t == "int" || t == "int32") return get(std::int32_t());
+  if (t == "uint" || t == "uint32") return get(std::uint32_t());
+  if (t == "float" || t == "float32") return get(float());
+  return get(double());
+}
+
+Soup read_ply(const std::string& path, std::uintmax_t file_size) {
   std::ifstream in(path, std::ios::binary);
   std::string line;
   long lineno = 0;
-  if (ext == ".obj") {
-    while (std::getline(in, line)) {
-      ++lineno;
-      strip_comment(line);
-      std::istringstream ls(line);
-      std::string tag;
-      if (!(ls >> tag) || tag != "v") continue;
-      ts.points.push_back(parse_point(path, lineno, static_cast<long>(ts.points.size()), ls));
-    }
-    ts.done = true;
-  } else if (ext == ".off") {
-    std::vector<std::string> header;
-    std::string first;
-    while (header.size() < 3 && std::getline(in, line)) {
-      ++lineno;
-      strip_comment(line);
-      std::istringstream ls(line);
-      std::string t;
-      while (ls >> t) {
-        if (first.empty()) {
-          first = t;
-          if (first.find("OFF") == std::string::npos) return ts;  // let OpenMesh judge
-          if (first.find("ST") != std::string::npos || first.find('4') != std::string::npos ||
-              first.find('n') != std::string::npos || first == "OFF BINARY")
-            return ts;  // texture / 4D / n-D variants: OpenMesh's reading only
-          continue;
-        }
-        header.push_back(t);
+  auto header_line = [&]() {
+    if (!std::getline(in, line)) fail(path, "truncated PLY header (no end_header line)");
+    ++lineno;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+  };
+  header_line();
+  if (line != "ply") fail(path, "not a PLY file (the first line is not 'ply')");
+  std::string format;
+  std::vector<PlyElement> elements;
+  for (;;) {
+    header_line();
+    const auto t = tokens(line);
+    if (t.empty() || t[0] == "comment" || t[0] == "obj_info") continue;
+    if (t[0] == "end_header") break;
+    if (t[0] == "format") {
+      if (t.size() != 3 || (t[1] != "ascii" && t[1] != "binary_little_endian" && t[1] != "binary_big_endian"))
+        fail_line(path, lineno, "unsupported PLY format '" + line + "'");
+      format = t[1];
+    } else if (t[0] == "element") {
+      PlyElement e;
+      if (t.size() != 3 || !parse_integer(t[2], e.count)) fail_line(path, lineno, "malformed PLY element line '" + line + "'");
+      check_count(path, e.count, ("'" + t[1] + "' elements").c_str(), file_size);
+      e.name = t[1];
+      elements.push_back(e);
+    } else if (t[0] == "property") {
+      if (elements.empty()) fail_line(path, lineno, "PLY property before any element");
+      PlyProperty pr;
+      if (t.size() == 5 && t[1] == "list") {
+        pr.list = true, pr.count_type = t[2], pr.type = t[3], pr.name = t[4];
+        if (!ply_type_size(pr.count_type) || pr.count_type == "float" || pr.count_type == "float32" ||
+            pr.count_type == "double" || pr.count_type == "float64")
+          fail_line(path, lineno, "unsupported PLY list count type '" + pr.count_type + "'");
+      } else if (t.size() == 3) {
+        pr.type = t[1], pr.name = t[2];
+      } else {
+        fail_line(path, lineno, "malformed PLY property line '" + line + "'");
       }
+      if (!ply_type_size(pr.type)) fail_line(path, lineno, "unknown PLY property type '" + pr.type + "'");
+      elements.back().props.push_back(pr);
+    } else {
+      fail_line(path, lineno, "unknown PLY header line '" + line + "'");
     }
-    if (header.size() < 2) throw InputError(path + ": truncated OFF header (expected vertex and face counts)");
-    try {
-      ts.declared_vertices = std::stol(header[0]);
-      ts.declared_faces = std::stol(header[1]);
-    } catch (...) {
-      throw InputError(path + ": malformed OFF header counts '" + header[0] + " " + header[1] + "'");
-    }
-    if (ts.declared_vertices < 0 || ts.declared_faces < 0) throw InputError(path + ": negative counts in OFF header");
-    read_vertex_block(path, in, lineno, ts);
-    ts.face_lines = 0;
-    while (std::getline(in, line)) {
-      strip_comment(line);
-      if (line.find_first_not_of(" \t\r") != std::string::npos) ++ts.face_lines;
-    }
-    if (ts.face_lines < ts.declared_faces)
-      throw InputError(path + ": truncated: header declares " + std::to_string(ts.declared_faces) + " faces, " +
-                       std::to_string(ts.face_lines) + " present");
-    ts.done = true;
-  } else if (ext == ".ply") {
-    // ASCII PLY whose vertex element starts with x, y, z.
-    bool ascii = false, in_vertex = false;
-    std::vector<std::string> vprops;
-    std::vector<std::string> elements;
-    while (std::getline(in, line)) {
-      ++lineno;
-      std::istringstream ls(line);
-      std::string a, b, c, d;
-      ls >> a >> b >> c >> d;
-      if (a == "format") ascii = (b == "ascii");
-      if (a == "element") {
-        elements.push_back(b);
-        in_vertex = (b == "vertex");
-        if (b == "vertex") ts.declared_vertices = std::atol(c.c_str());
-        if (b == "face") ts.declared_faces = std::atol(c.c_str());
-      }
-      if (a == "property" && in_vertex) vprops.push_back(b == "list" ? "" : c);
-      if (a == "end_header") break;
-    }
-    if (!ascii || elements.empty() || elements[0] != "vertex" || vprops.size() < 3 || vprops[0] != "x" ||
-        vprops[1] != "y" || vprops[2] != "z")
-      return ts;
-    read_vertex_block(path, in, lineno, ts);
-    ts.done = true;
+    if (lineno > 100000) fail(path, "PLY header has no end_header line in its first 100000 lines");
   }
-  return ts;
+  if (format.empty()) fail(path, "PLY header has no format line");
+  // Which element and properties carry the mesh.
+  int ev = -1, ef = -1;
+  for (size_t k = 0; k < elements.size(); ++k) {
+    if (elements[k].name == "vertex") ev = static_cast<int>(k);
+    if (elements[k].name == "face") ef = static_cast<int>(k);
+  }
+  if (ev < 0) fail(path, "PLY header has no 'vertex' element");
+  if (ef < 0) fail(path, "PLY header has no 'face' element");
+  int px = -1, py = -1, pz = -1, pf = -1;
+  for (size_t q = 0; q < elements[ev].props.size(); ++q) {
+    const auto& pr = elements[ev].props[q];
+    if (pr.list) continue;
+    if (pr.name == "x") px = static_cast<int>(q);
+    if (pr.name == "y") py = static_cast<int>(q);
+    if (pr.name == "z") pz = static_cast<int>(q);
+  }
+  if (px < 0 || py < 0 || pz < 0) fail(path, "PLY vertex element lacks one of the properties x, y, z");
+  for (size_t q = 0; q < elements[ef].props.size(); ++q) {
+    const auto& pr = elements[ef].props[q];
+    if (pr.list && (pr.name == "vertex_indices" || pr.name == "vertex_index")) pf = static_cast<int>(q);
+  }
+  if (pf < 0) fail(path, "PLY face element has no list property vertex_indices");
+  const long nv = elements[ev].count;
+
+  Soup s;
+  s.points.reserve(static_cast<size_t>(nv));
+  s.polygons.reserve(static_cast<size_t>(elements[ef].count));
+  auto take_face = [&](long f, const std::vector<double>& idx, long where) {
+    std::vector<int> poly;
+    for (double v : idx) {
+      if (!(v >= 0 && v < static_cast<double>(nv)) || v != std::floor(v)) {
+        std::ostringstream os;
+        os << "face " << f << " refers to vertex " << v << ", out of range (0.." << nv - 1 << ")";
+        if (where >= 0) fail_line(path, where, os.str());
+        fail(path, os.str());
+      }
+      poly.push_back(static_cast<int>(v));
+    }
+    if (poly.size() < 3) {
+      const std::string why = "face " + std::to_string(f) + " has " + std::to_string(poly.size()) + " corners (at least 3 needed)";
+      if (where >= 0) fail_line(path, where, why);
+      fail(path, why);
+    }
+    s.polygons.push_back(std::move(poly));
+  };
+
+  if (format == "ascii") {
+    for (size_t k = 0; k < elements.size(); ++k) {
+      const PlyElement& e = elements[k];
+      for (long r = 0; r < e.count; ++r) {
+        do {
+          if (!std::getline(in, line))
+            fail(path, "truncated: header declares " + std::to_string(e.count) + " '" + e.name + "' elements, " +
+                           std::to_string(r) + " present");
+          ++lineno;
+        } while (line.find_first_not_of(" \t\r") == std::string::npos);
+        const auto t = tokens(line);
+        size_t at = 0;
+        Eigen::Vector3d p(0, 0, 0);
+        std::vector<double> idx;
+        for (size_t q = 0; q < e.props.size(); ++q) {
+          const auto& pr = e.props[q];
+          long cnt = 1;
+          if (pr.list) {
+            if (at >= t.size() || !parse_integer(t[at], cnt) || cnt < 0)
+              fail_line(path, lineno, "'" + e.name + "' " + std::to_string(r) + ": malformed list count" +
+                                          (k > 0 ? " (more '" + elements[k - 1].name + "' records than the " +
+                                                       std::to_string(elements[k - 1].count) + " declared?)"
+                                                 : std::string()));
+            ++at;
+          }
+          if (at + cnt > t.size())
+            fail_line(path, lineno, "'" + e.name + "' " + std::to_string(r) + " has fewer values than its properties need");
+          for (long c = 0; c < cnt; ++c, ++at) {
+            double v = 0;
+            if (!parse_real(t[at], v))
+              fail_line(path, lineno, "'" + e.name + "' " + std::to_string(r) + " has a malformed value '" + t[at] + "'");
+            if (static_cast<int>(k) == ev && !pr.list) {
+              if (!std::isfinite(v) && (int(q) == px || int(q) == py || int(q) == pz))
+                fail_line(path, lineno, "vertex " + std::to_string(r) + " has a non-finite coordinate '" + t[at] + "'");
+              if (int(q) == px) p[0] = v;
+              if (int(q) == py) p[1] = v;
+              if (int(q) == pz) p[2] = v;
+            }
+            if (static_cast<int>(k) == ef && int(q) == pf) idx.push_back(v);
+          }
+        }
+        if (at != t.size())
+          fail_line(path, lineno, "'" + e.name + "' " + std::to_string(r) + " has more values than its properties");
+        if (static_cast<int>(k) == ev) s.points.push_back(p);
+        if (static_cast<int>(k) == ef) take_face(r, idx, lineno);
+      }
+    }
+    while (std::getline(in, line)) {
+      ++lineno;
+      if (line.find_first_not_of(" \t\r") != std::string::npos)
+        fail_line(path, lineno, "data after the declared elements");
+    }
+    return s;
+  }
+  // Binary: the rest of the file, walked record by record with bounds checks.
+  const std::streamoff body_at = in.tellg();
+  if (body_at < 0) fail(path, "truncated PLY file");
+  std::vector<unsigned char> body(file_size - static_cast<std::uintmax_t>(body_at));
+  in.read(reinterpret_cast<char*>(body.data()), static_cast<std::streamsize>(body.size()));
+  if (static_cast<size_t>(in.gcount()) != body.size()) fail(path, "could not read the PLY body");
+  const bool little = [] {
+    const std::uint16_t one = 1;
+    unsigned char c;
+    std::memcpy(&c, &one, 1);
+    return c == 1;
+  }();
+  const bool swap = (format == "binary_little_endian") != little;
+  size_t at = 0;
+  auto need = [&](size_t n, const PlyElement& e, long r) {
+    if (at + n > body.size())
+      fail(path, "truncated: the binary body ends inside '" + e.name + "' element " + std::to_string(r) + " of " +
+                     std::to_string(e.count));
+  };
+  for (size_t k = 0; k < elements.size(); ++k) {
+    const PlyElement& e = elements[k];
+    for (long r = 0; r < e.count; ++r) {
+      Eigen::Vector3d p(0, 0, 0);
+      std::vector<double> idx;
+      for (size_t q = 0; q < e.props.size(); ++q) {
+        const auto& pr = e.props[q];
+        long cnt = 1;
+        if (pr.list) {
+          const int cs = ply_type_size(pr.count_type);
+          need(cs, e, r);
+          const double c = ply_binary_value(body.data() + at, pr.count_type, swap);
+          at += cs;
+          if (c < 0) fail(path, "'" + e.name + "' element " + std::to_string(r) + " has a negative list count");
+          cnt = static_cast<long>(c);
+        }
+        const int ts = ply_type_size(pr.type);
+        need(static_cast<size_t>(cnt) * ts, e, r);
+        for (long c = 0; c < cnt; ++c, at += ts) {
+          const double v = ply_binary_value(body.data() + at, pr.type, swap);
+          if (static_cast<int>(k) == ev && !pr.list) {
+            if (!std::isfinite(v) && (int(q) == px || int(q) == py || int(q) == pz))
+              fail(path, "vertex " + std::to_string(r) + " has a non-finite coordinate");
+            if (int(q) == px) p[0] = v;
+            if (int(q) == py) p[1] = v;
+            if (int(q) == pz) p[2] = v;
+          }
+          if (static_cast<int>(k) == ef && int(q) == pf) idx.push_back(v);
+        }
+      }
+      if (static_cast<int>(k) == ev) s.points.push_back(p);
+      if (static_cast<int>(k) == ef) take_face(r, idx, -1);
+    }
+  }
+  if (at != body.size())
+    fail(path, std::to_string(body.size() - at) + " bytes after the declared elements (corrupt or mis-declared binary PLY)");
+  return s;
+}
+
+// STL, ascii or binary; facet corners merged by exact position (STL has no shared vertices).
+Soup read_stl(const std::string& path, std::uintmax_t file_size) {
+  std::ifstream in(path, std::ios::binary);
+  std::vector<char> data(file_size);
+  in.read(data.data(), static_cast<std::streamsize>(file_size));
+  if (static_cast<std::uintmax_t>(in.gcount()) != file_size) fail(path, "could not be read");
+  Soup s;
+  std::map<std::array<double, 3>, int> index;
+  auto corner = [&](const Eigen::Vector3d& p) {
+    const auto it = index.emplace(std::array<double, 3>{p[0], p[1], p[2]}, static_cast<int>(s.points.size()));
+    if (it.second) s.points.push_back(p);
+    return it.first->second;
+  };
+  const std::string head(data.begin(), data.begin() + static_cast<long>(std::min<std::uintmax_t>(file_size, 512)));
+  const size_t first = head.find_first_not_of(" \t\r\n");
+  const bool ascii = first != std::string::npos && head.compare(first, 5, "solid") == 0 &&
+                     head.find("facet") != std::string::npos;
+  if (!ascii) {
+    if (file_size < 84) fail(path, "not an STL file (too short for a binary STL, and not ASCII 'solid ... facet')");
+    std::uint32_t n = 0;
+    std::memcpy(&n, data.data() + 80, 4);  // little endian on every supported platform
+    const std::uintmax_t expect = 84 + 50 * static_cast<std::uintmax_t>(n);
+    if (expect != file_size)
+      fail(path, "binary STL declares " + std::to_string(n) + " facets (" + std::to_string(expect) +
+                     " bytes) but the file has " + std::to_string(file_size) + " bytes (truncated or corrupt)");
+    for (std::uint32_t f = 0; f < n; ++f) {
+      const char* rec = data.data() + 84 + 50 * static_cast<size_t>(f);
+      std::vector<int> poly;
+      for (int c = 0; c < 3; ++c) {
+        float xyz[3];
+        std::memcpy(xyz, rec + 12 + 12 * c, 12);
+        const Eigen::Vector3d p(xyz[0], xyz[1], xyz[2]);
+        if (!p.allFinite()) fail(path, "facet " + std::to_string(f) + " has a non-finite coordinate");
+        poly.push_back(corner(p));
+      }
+      s.polygons.push_back(std::move(poly));
+    }
+    return s;
+  }
+  std::istringstream text(std::string(data.begin(), data.end()));
+  LineReader lr(text, false);
+  std::string line;
+  lr.next(line);  // solid [name]
+  std::vector<int> poly;
+  bool in_facet = false, ended = false;
+  while (lr.next(line)) {
+    const auto t = tokens(line);
+    const long facet = static_cast<long>(s.polygons.size());
+    if (t[0] == "facet") {
+      if (in_facet) fail_line(path, lr.line(), "facet " + std::to_string(facet) + " has no endfacet");
+      in_facet = true, poly.clear();
+    } else if (t[0] == "vertex") {
+      if (!in_facet) fail_line(path, lr.line(), "vertex outside a facet");
+      poly.push_back(corner(parse_point(path, lr.line(), static_cast<long>(s.points.size()), t, 1)));
+    } else if (t[0] == "endfacet") {
+      if (!in_facet) fail_line(path, lr.line(), "endfacet without facet");
+      if (poly.size() != 3)
+        fail_line(path, lr.line(), "facet " + std::to_string(facet) + " has " + std::to_string(poly.size()) + " vertices (3 needed)");
+      s.polygons.push_back(poly);
+      in_facet = false;
+    } else if (t[0] == "endsolid") {
+      ended = true;
+      break;
+    } else if (t[0] != "outer" && t[0] != "endloop") {
+      fail_line(path, lr.line(), "unexpected '" + t[0] + "' in an ASCII STL");
+    }
+  }
+  if (!ended) fail(path, "truncated ASCII STL (no endsolid" + std::string(in_facet ? ", last facet unfinished)" : ")"));
+  return s;
 }
 
 }  // namespace
@@ -248,54 +555,38 @@ TriMesh read_mesh(const std::string& path, ReadInfo* info) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw InputError(path + ": no such file");
   if (fs::is_directory(path, ec)) throw InputError(path + ": is a directory, not a mesh file");
+  std::uintmax_t size = 0;
   {
     std::ifstream probe(path, std::ios::binary);
     if (!probe) throw InputError(path + ": cannot be opened for reading");
     if (probe.peek() == std::ifstream::traits_type::eof()) throw InputError(path + ": file is empty");
+    size = fs::file_size(path, ec);
+    if (ec) throw InputError(path + ": cannot be opened for reading (" + ec.message() + ")");
   }
-
-  const TextScan ts = scan_text(path, ext);
-  SoupImporter soup;
-  OpenMesh::IO::Options opt;
-  bool ok;
-  {
-    // OpenMesh reports parse problems on its own error stream; the exception below says them.
-    omerr().disable();
-    omlog().disable();
-    ok = OpenMesh::IO::IOManager().read(path, soup, opt);
-    omerr().enable();
-    omlog().enable();
-  }
-  if (!ok) throw InputError(path + ": could not be parsed as " + ext.substr(1) + " (malformed or truncated file)");
-  if (!soup.error.empty()) throw InputError(path + ": " + soup.error);
+  Soup soup = ext == ".obj" ? read_obj(path)
+              : ext == ".off" ? read_off(path, size)
+              : ext == ".ply" ? read_ply(path, size)
+                              : read_stl(path, size);
   if (soup.points.empty()) throw InputError(path + ": contains no vertices");
   if (soup.polygons.empty()) throw InputError(path + ": contains no faces");
 
-  if (ts.done) {
-    if (ts.points.size() != soup.points.size())
-      throw InputError(path + ": " + std::to_string(ts.points.size()) + " vertex records in the text but " +
-                       std::to_string(soup.points.size()) + " parsed (malformed vertex line?)");
-    if (ts.declared_faces >= 0 && static_cast<long>(soup.polygons.size()) < ts.declared_faces)
-      throw InputError(path + ": truncated: header declares " + std::to_string(ts.declared_faces) + " faces, " +
-                       std::to_string(soup.polygons.size()) + " read");
-    soup.points = std::move(ts.points);
-  }
   TriMesh mesh;
   mesh.V.resize(static_cast<Eigen::Index>(soup.points.size()), 3);
-  for (size_t i = 0; i < soup.points.size(); ++i) {
-    const Eigen::Vector3d& p = soup.points[i];
-    if (!p.allFinite())
-      throw InputError(path + ": vertex " + std::to_string(i) + " has a non-finite coordinate");
-    mesh.V.row(static_cast<Eigen::Index>(i)) = p;
-  }
+  for (size_t i = 0; i < soup.points.size(); ++i) mesh.V.row(static_cast<Eigen::Index>(i)) = soup.points[i];
+  // Scale: the checks and the problem form areas and squared lengths; beyond these bounds they
+  // overflow or underflow in double precision.
+  const double big = mesh.V.cwiseAbs().maxCoeff();
+  if (!(big <= 1e150))
+    throw InputError(path + ": coordinates up to " + short_number(big) + " exceed 1e150 (areas would overflow); rescale the mesh");
+  const double extent = (mesh.V.colwise().maxCoeff() - mesh.V.colwise().minCoeff()).cwiseAbs().maxCoeff();
+  if (!(extent >= 1e-150))
+    throw InputError(path + (extent == 0 ? std::string(": every vertex is at the same point")
+                                         : ": the mesh's extent (largest side of its bounding box) " + short_number(extent) +
+                                               " is below 1e-150 (areas would underflow); rescale the mesh"));
   std::vector<std::array<int, 3>> tris;
   tris.reserve(soup.polygons.size());
   int triangulated = 0;
-  for (size_t f = 0; f < soup.polygons.size(); ++f) {
-    const auto& poly = soup.polygons[f];
-    if (poly.size() < 3)
-      throw InputError(path + ": face " + std::to_string(f) + " has " + std::to_string(poly.size()) +
-                       " corners (at least 3 needed)");
+  for (const auto& poly : soup.polygons) {
     if (poly.size() > 3) ++triangulated;
     for (size_t k = 1; k + 1 < poly.size(); ++k) tris.push_back({poly[0], poly[k], poly[k + 1]});
   }

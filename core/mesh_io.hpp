@@ -1,9 +1,13 @@
 #pragma once
-// Mesh files through OpenMesh's readers and writers: OBJ, OFF (incl. COFF), PLY, STL.
+// Mesh files: OBJ, OFF ([ST][C][N]OFF), PLY (ascii and binary), STL (ascii and binary).
 //
-// Reading goes through a polygon-soup importer, so nothing is merged, dropped or repaired
-// silently: what the file says is what the checks in topology.hpp see. Polygons with more than
-// three corners are fan-triangulated (corner 0 with every consecutive pair).
+// The readers are strict (mesh_io.cpp says why OpenMesh's are not used): coordinates in double
+// precision, declared counts checked in both directions (truncated files and data after the
+// declared elements are refused), every face index checked, and nothing dropped or repaired:
+// what the file says is what the checks in topology.hpp see. Polygons with more than three
+// corners are fan-triangulated (corner 0 with every consecutive pair). STL has no shared
+// vertices: its facet corners are merged by exact position. Coordinates must lie within 1e150
+// and the mesh's extent above 1e-150 (areas in double precision).
 #include <string>
 
 #include "mesh.hpp"
@@ -14,8 +18,9 @@ struct ReadInfo {
   int polygons_triangulated = 0;  ///< faces with > 3 corners that were fan-triangulated
 };
 
-/// Reads a mesh file. Throws InputError (message names the file) when the file is missing,
-/// unreadable, empty, truncated, has non-finite coordinates or face indices out of range.
+/// Reads a mesh file. Throws InputError (message names the file, the line for the text formats,
+/// and the problem) when the file is missing, unreadable, empty, truncated, malformed, has data
+/// after its declared elements, non-finite or out-of-scale coordinates, or face indices out of range.
 /// Does not check topology: see load_and_check_mesh() in topology.hpp.
 TriMesh read_mesh(const std::string& path, ReadInfo* info = nullptr);
 

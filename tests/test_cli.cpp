@@ -119,6 +119,28 @@ TEST_F(Cli, CheckRejectsAFoldedMap) {
   EXPECT_NE(out_.find("NOT VALID"), std::string::npos) << out_;
 }
 
+TEST_F(Cli, CheckRequiresTheMeshsFaces) {
+  // A map with IN's positions but one face reversed is not a map of IN: refused as input (exit 2),
+  // as morph --sphere-a and param --start refuse it.
+  ASSERT_EQ(run("param " + p("bumpy.off") + " -o " + p("s.obj") + " --solver none"), 0) << out_;
+  TriMesh s = read_mesh(p("s.obj"));
+  std::swap(s.F(0, 1), s.F(0, 2));
+  write_mesh(p("flipped.obj"), s);
+  EXPECT_EQ(run("check " + p("bumpy.off") + " " + p("flipped.obj")), 2) << out_;
+  EXPECT_NE(out_.find("its faces are not those of"), std::string::npos) << out_;
+}
+
+TEST_F(Cli, OutputThatIsTheInputIsRefused) {
+  const auto before = fs::file_size(p("bumpy.off"));
+  EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("bumpy.off") + " --solver none"), 1) << out_;
+  EXPECT_NE(out_.find("refusing to overwrite"), std::string::npos) << out_;
+  EXPECT_EQ(fs::file_size(p("bumpy.off")), before);
+  EXPECT_EQ(run("info " + p("bumpy.off")), 0) << out_;  // still the mesh
+  fs::create_directory(p("d.obj"));
+  EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("d.obj") + " --solver none"), 4) << out_;
+  EXPECT_NE(out_.find("is a directory"), std::string::npos) << out_;
+}
+
 TEST_F(Cli, SolverOptionReachesTheBackEnd) {
   // A known option is used and recorded; an unknown one is a usage error with no output.
   ASSERT_EQ(run("param " + p("bumpy.off") + " -o " + p("s.obj") + " --solver-option max_cpu_time=1000 --stats " +

@@ -4,7 +4,9 @@
 
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 
@@ -185,6 +187,108 @@ TEST_F(MeshInput, CoffPlyAndStl) {
   auto c = load_and_check_mesh(write("s.stl", stl));
   EXPECT_EQ(c.mesh.num_vertices(), 4) << "STL vertices must be merged by position";
   EXPECT_EQ(c.mesh.num_faces(), 4);
+}
+
+// The octahedron as OFF text, with `faces_tail` after its 8 faces.
+std::string octa_off(const std::string& faces_tail = "") {
+  return "OFF\n6 8 0\n1 0 0\n-1 0 0\n0 1 0\n0 -1 0\n0 0 1\n0 0 -1\n"
+         "3 0 2 4\n3 2 1 4\n3 1 3 4\n3 3 0 4\n3 2 0 5\n3 1 2 5\n3 3 1 5\n3 0 3 5\n" + faces_tail;
+}
+
+TEST_F(MeshInput, OffIsReadStrictly) {
+  EXPECT_EQ(load_and_check_mesh(write("ok.off", octa_off())).mesh.num_faces(), 8);
+  // counts on the header line, comment lines, a face colour after the indices: valid OFF
+  std::string v = octa_off();
+  v.replace(0, 10, "OFF 6 8 0\n# a comment\n");
+  for (size_t at = v.find("3 0 2 4\n"); at != std::string::npos; at = std::string::npos) v.insert(at + 7, " 255 0 0");
+  EXPECT_EQ(load_and_check_mesh(write("variants.off", v)).mesh.num_faces(), 8);
+  expect_refused(write("after.off", octa_off("3 0 2 5\n")), "data after the 8 declared faces");
+  std::string cut = octa_off();
+  cut.resize(cut.size() - 3);  // "3 0 3 5\n" -> "3 0 3"
+  expect_refused(write("cut.off", cut + "\n"), "declares 3 corners but lists 2");
+  std::string letter = octa_off();
+  letter.replace(letter.find("3 0 2 4"), 7, "3 0 x 4");
+  expect_refused(write("letter.off", letter), "malformed vertex index 'x'");
+  expect_refused(write("huge.off", "OFF\n2000000000 8 0\n1 0 0\n"), "impossible in a file of");
+  expect_refused(write("4d.off", "4OFF\n6 8 0\n"), "not supported");
+}
+
+TEST_F(MeshInput, ObjFacesAreNeverDropped) {
+  const std::string v = "v 1 0 0\nv -1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nv 0 0 -1\n";
+  const std::string f = "f 1 3 5\nf 3 2 5\nf 2 4 5\nf 4 1 5\nf 3 1 6\nf 2 3 6\nf 4 2 6\nf 1 4 6\n";
+  EXPECT_EQ(load_and_check_mesh(write("ok.obj", v + f)).mesh.num_faces(), 8);
+  // negative (relative) indices and v/vt/vn corners
+  EXPECT_EQ(load_and_check_mesh(write("rel.obj", v + "f -6/1/1 -4//2 -2\n" + f.substr(8))).mesh.num_faces(), 8);
+  expect_refused(write("two.obj", v + f + "f 1 2\n"), "2 corners");
+  expect_refused(write("zero.obj", v + "f 0 3 5\n" + f.substr(8)), "OBJ indices start at 1");
+  expect_refused(write("float.obj", v + "f 1 3.5 5\n" + f.substr(8)), "malformed vertex index '3.5'");
+  expect_refused(write("repeat.obj", v + f + "f 1 2 2\n"), "repeat a vertex");
+  expect_refused(write("range.obj", v + f + "f 1 2 7\n"), "out of range (1..6)");
+}
+
+// Binary PLY of the octahedron: float x y z, uchar-count int-index faces.
+std::string octa_ply_binary(bool big_endian, int extra_bytes = 0, int cut = 0) {
+  std::string h = std::string("ply\nformat ") + (big_endian ? "binary_big_endian" : "binary_little_endian") +
+                  " 1.0\nelement vertex 6\nproperty float x\nproperty float y\nproperty float z\nelement face 8\n"
+                  "property list uchar int vertex_indices\nend_header\n";
+  auto put = [&](const void* p, size_t n) {
+    const char* c = static_cast<const char*>(p);
+    std::string b(c, n);
+    const std::uint16_t one = 1;
+    const bool little = *reinterpret_cast<const char*>(&one) == 1;
+    if (big_endian == little) std::reverse(b.begin(), b.end());
+    h += b;
+  };
+  const float P[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  for (const auto& q : P)
+    for (float x : q) put(&x, 4);
+  const int F[8][3] = {{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4}, {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}};
+  for (const auto& t : F) {
+    h += char(3);
+    for (int i : t) put(&i, 4);
+  }
+  h += std::string(extra_bytes, '\0');
+  h.resize(h.size() - cut);
+  return h;
+}
+
+TEST_F(MeshInput, BinaryPlyIsWalkedExactly) {
+  EXPECT_EQ(load_and_check_mesh(write("le.ply", octa_ply_binary(false))).mesh.num_faces(), 8);
+  const auto be = load_and_check_mesh(write("be.ply", octa_ply_binary(true)));
+  EXPECT_EQ(be.mesh.num_faces(), 8);
+  EXPECT_EQ(be.mesh.V(1, 0), -1.0);
+  expect_refused(write("extra.ply", octa_ply_binary(false, 5)), "5 bytes after the declared elements");
+  expect_refused(write("cut.ply", octa_ply_binary(false, 0, 3)), "truncated");
+  std::string noend = octa_ply_binary(false);
+  noend = noend.substr(0, noend.find("end_header"));
+  expect_refused(write("noend.ply", noend), "no end_header");
+  expect_refused(write("cuthead.ply", octa_ply_binary(false).substr(0, 60)), "");
+}
+
+TEST_F(MeshInput, StlSizesAndStructureAreChecked) {
+  // binary: 80-byte header, facet count, 50 bytes per facet
+  std::string b(80, ' ');
+  const std::uint32_t n = 4;
+  b.append(reinterpret_cast<const char*>(&n), 4);
+  const float T[4][3][3] = {{{0, 0, 0}, {0, 1, 0}, {1, 0, 0}}, {{0, 0, 0}, {1, 0, 0}, {0, 0, 1}},
+                            {{0, 0, 0}, {0, 0, 1}, {0, 1, 0}}, {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}};
+  for (const auto& t : T) {
+    b.append(12, '\0');
+    b.append(reinterpret_cast<const char*>(&t[0][0]), 36);
+    b.append(2, '\0');
+  }
+  const auto m = load_and_check_mesh(write("b.stl", b));
+  EXPECT_EQ(m.mesh.num_vertices(), 4) << "facet corners merged by position";
+  expect_refused(write("short.stl", b.substr(0, b.size() - 10)), "truncated or corrupt");
+  expect_refused(write("open.stl", "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"), "truncated ASCII STL");
+}
+
+TEST_F(MeshInput, CoordinatesOutOfDoubleRangeForAreas) {
+  std::string big = octa_off();
+  big.replace(big.find("1 0 0\n"), 5, "1e200 0 0");
+  expect_refused(write("big.off", big), "exceed 1e150");
+  expect_refused(write("point.off", "OFF\n4 4 0\n1 1 1\n1 1 1\n1 1 1\n1 1 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n"),
+                 "every vertex is at the same point");
 }
 
 TEST_F(MeshInput, WriteRoundTripIsBitExact) {
