@@ -76,7 +76,8 @@ class Staging {
   fs::path dir_, path_;
 };
 
-void prepare_output_dir(fs::path dir) {
+// Returns true when it created dir.
+bool prepare_output_dir(fs::path dir) {
   dir = dir.lexically_normal();
   if (dir.filename().empty() && dir.has_parent_path()) dir = dir.parent_path();  // "out/" -> "out"
   std::error_code ec;
@@ -85,9 +86,21 @@ void prepare_output_dir(fs::path dir) {
     const fs::path parent = dir.has_parent_path() ? dir.parent_path() : fs::path(".");
     if (!fs::is_directory(parent, ec)) throw IOError(dir.string() + ": parent directory " + parent.string() + " does not exist");
     if (!fs::create_directory(dir, ec) || ec) throw IOError(dir.string() + ": cannot be created: " + ec.message());
+    return true;
   }
   if (::access(dir.c_str(), W_OK) != 0) throw IOError(dir.string() + ": is not writable");
+  return false;
 }
+
+// Removes a directory this run created if the run fails before putting anything in it.
+struct RemoveIfLeftEmpty {
+  fs::path dir;
+  bool armed = false;
+  ~RemoveIfLeftEmpty() {
+    std::error_code ec;
+    if (armed && fs::is_empty(dir, ec) && !ec) fs::remove(dir, ec);
+  }
+};
 }  // namespace
 
 Points read_sphere_map(const std::string& sphere_path, const TriMesh& mesh, const std::string& mesh_path) {
@@ -139,7 +152,7 @@ MorphRun run_morph(const std::string& path_a, const std::string& path_b, const s
     if (!backend) throw std::invalid_argument("unknown or not compiled-in solver '" + req.param.solver + "'");
     check_backend_options(*backend, req.param.solver_options);
   }
-  prepare_output_dir(dir);  // refuse an unusable DIR before any expensive work
+  RemoveIfLeftEmpty guard{dir, prepare_output_dir(dir)};  // refuse an unusable DIR before any expensive work
 
   MorphRun run;
   run.a = prepare_morph_side(path_a, req.sphere_a, req.param);

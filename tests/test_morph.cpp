@@ -105,6 +105,7 @@ TEST_F(Morph, BadInputsAreRefusedWithoutOutputs) {
   EXPECT_EQ(run("morph " + p("open.off") + " " + p("b.obj") + " -o " + p("o1") + " -q"), 2) << out_;
   EXPECT_NE(out_.find("open.off"), std::string::npos) << out_;
   expect_no_outputs(p("o1"));
+  EXPECT_FALSE(fs::exists(p("o1"))) << "a DIR created by a failed run is removed again";
   EXPECT_EQ(run("morph " + p("a.off") + " " + p("missing.obj") + " -o " + p("o2") + " -q"), 2) << out_;
   expect_no_outputs(p("o2"));
   // DIR whose parent does not exist, and DIR that is a file.
