@@ -79,7 +79,7 @@ int cmd_info(const std::string& in, bool json) {
               << "  non-manifold edges    " << r.nonmanifold_edges << "\n"
               << "  non-manifold vertices " << r.nonmanifold_vertices << "\n"
               << "  unused vertices       " << r.unused_vertices << "\n"
-              << "  degenerate faces      " << r.degenerate_faces << "\n"
+              << "  repeated-vertex faces " << r.degenerate_faces << "\n"
               << "  duplicate faces       " << r.duplicate_faces << "\n"
               << "  Euler characteristic  " << r.euler_characteristic << "\n"
               << "  genus                 " << (r.genus >= 0 ? std::to_string(r.genus) : std::string("n/a")) << "\n"
