@@ -52,6 +52,13 @@ std::string short_number(double v) {
   return os.str();
 }
 
+// Text from the file, for a message: at most 40 characters, non-printable ones as '?'.
+std::string shown(const std::string& text) {
+  std::string r;
+  for (unsigned char c : text.substr(0, 40)) r += std::isprint(c) ? static_cast<char>(c) : '?';
+  return text.size() > 40 ? r + "..." : r;
+}
+
 std::vector<std::string> tokens(const std::string& line) {
   std::vector<std::string> t;
   std::istringstream ls(line);
@@ -85,9 +92,9 @@ Eigen::Vector3d parse_point(const std::string& path, long line, long index, cons
   for (int k = 0; k < 3; ++k) {
     const std::string& tok = t[first + k];
     if (!parse_real(tok, p[k]))
-      fail_line(path, line, "vertex " + std::to_string(index) + " has a malformed coordinate '" + tok + "'");
+      fail_line(path, line, "vertex " + std::to_string(index) + " has a malformed coordinate '" + shown(tok) + "'");
     if (!std::isfinite(p[k]))
-      fail_line(path, line, "vertex " + std::to_string(index) + " has a non-finite coordinate '" + tok + "'");
+      fail_line(path, line, "vertex " + std::to_string(index) + " has a non-finite coordinate '" + shown(tok) + "'");
   }
   return p;
 }
@@ -118,7 +125,7 @@ class LineReader {
 // A vertex index of a face, 0-based, checked against nv.
 int face_index(const std::string& path, long line, long face, const std::string& tok, long nv) {
   long i = 0;
-  if (!parse_integer(tok, i)) fail_line(path, line, "face " + std::to_string(face) + " has a malformed vertex index '" + tok + "'");
+  if (!parse_integer(tok, i)) fail_line(path, line, "face " + std::to_string(face) + " has a malformed vertex index '" + shown(tok) + "'");
   if (i < 0 || i >= nv)
     fail_line(path, line, "face " + std::to_string(face) + " refers to vertex " + tok + ", out of range (0.." +
                               std::to_string(nv - 1) + ")");
@@ -152,7 +159,7 @@ Soup read_obj(const std::string& path) {
         const std::string v = t[k].substr(0, t[k].find('/'));  // "v", "v/vt", "v//vn", "v/vt/vn"
         long i = 0;
         if (!parse_integer(v, i))
-          fail_line(path, lr.line(), "face " + std::to_string(face) + " has a malformed vertex index '" + t[k] + "'");
+          fail_line(path, lr.line(), "face " + std::to_string(face) + " has a malformed vertex index '" + shown(t[k]) + "'");
         if (i == 0) fail_line(path, lr.line(), "face " + std::to_string(face) + " has vertex index 0 (OBJ indices start at 1)");
         const long idx = i > 0 ? i - 1 : static_cast<long>(s.points.size()) + i;  // negative: relative to the end
         if (idx < 0 || idx > std::numeric_limits<int>::max())
@@ -185,8 +192,8 @@ Soup read_off(const std::string& path, std::uintmax_t file_size) {
                       kw.find_first_not_of("STCNOF") == std::string::npos;
   if (!off_kw) {
     if (kw.find("OFF") != std::string::npos)
-      fail_line(path, lr.line(), "OFF variant '" + kw + "' is not supported (4D, n-D and BINARY OFF are not read)");
-    fail_line(path, lr.line(), "not an OFF file (the first keyword is '" + kw + "', expected OFF)");
+      fail_line(path, lr.line(), "OFF variant '" + shown(kw) + "' is not supported (4D, n-D and BINARY OFF are not read)");
+    fail_line(path, lr.line(), "not an OFF file (the first keyword is '" + shown(kw) + "', expected OFF)");
   }
   t.erase(t.begin());
   if (!t.empty() && t[0] == "BINARY") fail_line(path, lr.line(), "binary OFF is not supported");
@@ -197,7 +204,7 @@ Soup read_off(const std::string& path, std::uintmax_t file_size) {
   long nv = 0, nf = 0, ne = 0;
   if (t.size() < 2 || t.size() > 3 || !parse_integer(t[0], nv) || !parse_integer(t[1], nf) ||
       (t.size() == 3 && !parse_integer(t[2], ne)))
-    fail_line(path, lr.line(), "malformed OFF counts '" + line + "' (expected: vertices faces [edges])");
+    fail_line(path, lr.line(), "malformed OFF counts '" + shown(line) + "' (expected: vertices faces [edges])");
   check_count(path, nv, "vertices", file_size);
   check_count(path, nf, "faces", file_size);
   Soup s;
@@ -215,7 +222,7 @@ Soup read_off(const std::string& path, std::uintmax_t file_size) {
     long k = 0;
     if (!parse_integer(t[0], k)) {
       double x = 0;
-      fail_line(path, lr.line(), "face " + std::to_string(f) + " has a malformed corner count '" + t[0] + "'" +
+      fail_line(path, lr.line(), "face " + std::to_string(f) + " has a malformed corner count '" + shown(t[0]) + "'" +
                                      (parse_real(t[0], x) ? " (more vertex lines than the " + std::to_string(nv) + " declared?)" : ""));
     }
     if (k < 3) fail_line(path, lr.line(), "face " + std::to_string(f) + " has " + std::to_string(k) + " corners (at least 3 needed)");
@@ -288,12 +295,12 @@ Soup read_ply(const std::string& path, std::uintmax_t file_size) {
     if (t[0] == "end_header") break;
     if (t[0] == "format") {
       if (t.size() != 3 || (t[1] != "ascii" && t[1] != "binary_little_endian" && t[1] != "binary_big_endian"))
-        fail_line(path, lineno, "unsupported PLY format '" + line + "'");
+        fail_line(path, lineno, "unsupported PLY format '" + shown(line) + "'");
       format = t[1];
     } else if (t[0] == "element") {
       PlyElement e;
-      if (t.size() != 3 || !parse_integer(t[2], e.count)) fail_line(path, lineno, "malformed PLY element line '" + line + "'");
-      check_count(path, e.count, ("'" + t[1] + "' elements").c_str(), file_size);
+      if (t.size() != 3 || !parse_integer(t[2], e.count)) fail_line(path, lineno, "malformed PLY element line '" + shown(line) + "'");
+      check_count(path, e.count, ("'" + shown(t[1]) + "' elements").c_str(), file_size);
       e.name = t[1];
       elements.push_back(e);
     } else if (t[0] == "property") {
@@ -303,16 +310,16 @@ Soup read_ply(const std::string& path, std::uintmax_t file_size) {
         pr.list = true, pr.count_type = t[2], pr.type = t[3], pr.name = t[4];
         if (!ply_type_size(pr.count_type) || pr.count_type == "float" || pr.count_type == "float32" ||
             pr.count_type == "double" || pr.count_type == "float64")
-          fail_line(path, lineno, "unsupported PLY list count type '" + pr.count_type + "'");
+          fail_line(path, lineno, "unsupported PLY list count type '" + shown(pr.count_type) + "'");
       } else if (t.size() == 3) {
         pr.type = t[1], pr.name = t[2];
       } else {
-        fail_line(path, lineno, "malformed PLY property line '" + line + "'");
+        fail_line(path, lineno, "malformed PLY property line '" + shown(line) + "'");
       }
-      if (!ply_type_size(pr.type)) fail_line(path, lineno, "unknown PLY property type '" + pr.type + "'");
+      if (!ply_type_size(pr.type)) fail_line(path, lineno, "unknown PLY property type '" + shown(pr.type) + "'");
       elements.back().props.push_back(pr);
     } else {
-      fail_line(path, lineno, "unknown PLY header line '" + line + "'");
+      fail_line(path, lineno, "unknown PLY header line '" + shown(line) + "'");
     }
     if (lineno > 100000) fail(path, "PLY header has no end_header line in its first 100000 lines");
   }
@@ -362,6 +369,26 @@ Soup read_ply(const std::string& path, std::uintmax_t file_size) {
     }
     s.polygons.push_back(std::move(poly));
   };
+  // One value of property q of record r of element k (both encodings); where: its line, or -1.
+  Eigen::Vector3d rec_point(0, 0, 0);
+  std::vector<double> rec_idx;
+  auto take_value = [&](size_t k, size_t q, long r, double v, long where, const std::string& tok) {
+    const int kk = static_cast<int>(k), qq = static_cast<int>(q);
+    if (kk == ev && (qq == px || qq == py || qq == pz)) {
+      if (!std::isfinite(v)) {
+        const std::string why = "vertex " + std::to_string(r) + " has a non-finite coordinate" + (tok.empty() ? "" : " '" + shown(tok) + "'");
+        if (where >= 0) fail_line(path, where, why);
+        fail(path, why);
+      }
+      rec_point[qq == px ? 0 : qq == py ? 1 : 2] = v;
+    }
+    if (kk == ef && qq == pf) rec_idx.push_back(v);
+  };
+  auto end_record = [&](size_t k, long r, long where) {
+    if (static_cast<int>(k) == ev) s.points.push_back(rec_point);
+    if (static_cast<int>(k) == ef) take_face(r, rec_idx, where);
+    rec_point.setZero(), rec_idx.clear();
+  };
 
   if (format == "ascii") {
     for (size_t k = 0; k < elements.size(); ++k) {
@@ -375,8 +402,6 @@ Soup read_ply(const std::string& path, std::uintmax_t file_size) {
         } while (line.find_first_not_of(" \t\r") == std::string::npos);
         const auto t = tokens(line);
         size_t at = 0;
-        Eigen::Vector3d p(0, 0, 0);
-        std::vector<double> idx;
         for (size_t q = 0; q < e.props.size(); ++q) {
           const auto& pr = e.props[q];
           long cnt = 1;
@@ -393,21 +418,13 @@ Soup read_ply(const std::string& path, std::uintmax_t file_size) {
           for (long c = 0; c < cnt; ++c, ++at) {
             double v = 0;
             if (!parse_real(t[at], v))
-              fail_line(path, lineno, "'" + e.name + "' " + std::to_string(r) + " has a malformed value '" + t[at] + "'");
-            if (static_cast<int>(k) == ev && !pr.list) {
-              if (!std::isfinite(v) && (int(q) == px || int(q) == py || int(q) == pz))
-                fail_line(path, lineno, "vertex " + std::to_string(r) + " has a non-finite coordinate '" + t[at] + "'");
-              if (int(q) == px) p[0] = v;
-              if (int(q) == py) p[1] = v;
-              if (int(q) == pz) p[2] = v;
-            }
-            if (static_cast<int>(k) == ef && int(q) == pf) idx.push_back(v);
+              fail_line(path, lineno, "'" + e.name + "' " + std::to_string(r) + " has a malformed value '" + shown(t[at]) + "'");
+            take_value(k, q, r, v, lineno, t[at]);
           }
         }
         if (at != t.size())
           fail_line(path, lineno, "'" + e.name + "' " + std::to_string(r) + " has more values than its properties");
-        if (static_cast<int>(k) == ev) s.points.push_back(p);
-        if (static_cast<int>(k) == ef) take_face(r, idx, lineno);
+        end_record(k, r, lineno);
       }
     }
     while (std::getline(in, line)) {
@@ -439,8 +456,6 @@ Soup read_ply(const std::string& path, std::uintmax_t file_size) {
   for (size_t k = 0; k < elements.size(); ++k) {
     const PlyElement& e = elements[k];
     for (long r = 0; r < e.count; ++r) {
-      Eigen::Vector3d p(0, 0, 0);
-      std::vector<double> idx;
       for (size_t q = 0; q < e.props.size(); ++q) {
         const auto& pr = e.props[q];
         long cnt = 1;
@@ -454,20 +469,9 @@ Soup read_ply(const std::string& path, std::uintmax_t file_size) {
         }
         const int ts = ply_type_size(pr.type);
         need(static_cast<size_t>(cnt) * ts, e, r);
-        for (long c = 0; c < cnt; ++c, at += ts) {
-          const double v = ply_binary_value(body.data() + at, pr.type, swap);
-          if (static_cast<int>(k) == ev && !pr.list) {
-            if (!std::isfinite(v) && (int(q) == px || int(q) == py || int(q) == pz))
-              fail(path, "vertex " + std::to_string(r) + " has a non-finite coordinate");
-            if (int(q) == px) p[0] = v;
-            if (int(q) == py) p[1] = v;
-            if (int(q) == pz) p[2] = v;
-          }
-          if (static_cast<int>(k) == ef && int(q) == pf) idx.push_back(v);
-        }
+        for (long c = 0; c < cnt; ++c, at += ts) take_value(k, q, r, ply_binary_value(body.data() + at, pr.type, swap), -1, "");
       }
-      if (static_cast<int>(k) == ev) s.points.push_back(p);
-      if (static_cast<int>(k) == ef) take_face(r, idx, -1);
+      end_record(k, r, -1);
     }
   }
   if (at != body.size())
@@ -539,7 +543,7 @@ Soup read_stl(const std::string& path, std::uintmax_t file_size) {
       ended = true;
       break;
     } else if (t[0] != "outer" && t[0] != "endloop") {
-      fail_line(path, lr.line(), "unexpected '" + t[0] + "' in an ASCII STL");
+      fail_line(path, lr.line(), "unexpected '" + shown(t[0]) + "' in an ASCII STL");
     }
   }
   if (!ended) fail(path, "truncated ASCII STL (no endsolid" + std::string(in_facet ? ", last facet unfinished)" : ")"));
