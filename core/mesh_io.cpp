@@ -494,13 +494,14 @@ Soup read_stl(const std::string& path, std::uintmax_t file_size) {
   };
   const std::string head(data.begin(), data.begin() + static_cast<long>(std::min<std::uintmax_t>(file_size, 512)));
   const size_t first = head.find_first_not_of(" \t\r\n");
-  const bool ascii = first != std::string::npos && head.compare(first, 5, "solid") == 0 &&
-                     head.find("facet") != std::string::npos;
+  std::uint32_t n = 0;
+  if (file_size >= 84) std::memcpy(&n, data.data() + 80, 4);  // little endian on every supported platform
+  const std::uintmax_t expect = 84 + 50 * static_cast<std::uintmax_t>(n);
+  // binary when the size matches its facet count (some binary headers also begin with "solid")
+  const bool ascii = !(file_size >= 84 && expect == file_size) && first != std::string::npos &&
+                     head.compare(first, 5, "solid") == 0 && head.find("facet") != std::string::npos;
   if (!ascii) {
     if (file_size < 84) fail(path, "not an STL file (too short for a binary STL, and not ASCII 'solid ... facet')");
-    std::uint32_t n = 0;
-    std::memcpy(&n, data.data() + 80, 4);  // little endian on every supported platform
-    const std::uintmax_t expect = 84 + 50 * static_cast<std::uintmax_t>(n);
     if (expect != file_size)
       fail(path, "binary STL declares " + std::to_string(n) + " facets (" + std::to_string(expect) +
                      " bytes) but the file has " + std::to_string(file_size) + " bytes (truncated or corrupt)");
