@@ -266,8 +266,9 @@ TEST_F(MeshInput, BinaryPlyIsWalkedExactly) {
 }
 
 TEST_F(MeshInput, StlSizesAndStructureAreChecked) {
-  // binary: 80-byte header, facet count, 50 bytes per facet
-  std::string b(80, ' ');
+  // binary: 80-byte header (here one that begins like an ASCII STL), facet count, 50 bytes per facet
+  std::string b = "solid binary STL, facet data follows";
+  b.resize(80, ' ');
   const std::uint32_t n = 4;
   b.append(reinterpret_cast<const char*>(&n), 4);
   const float T[4][3][3] = {{{0, 0, 0}, {0, 1, 0}, {1, 0, 0}}, {{0, 0, 0}, {1, 0, 0}, {0, 0, 1}},
