@@ -497,9 +497,12 @@ Soup read_stl(const std::string& path, std::uintmax_t file_size) {
   std::uint32_t n = 0;
   if (file_size >= 84) std::memcpy(&n, data.data() + 80, 4);  // little endian on every supported platform
   const std::uintmax_t expect = 84 + 50 * static_cast<std::uintmax_t>(n);
-  // binary when the size matches its facet count (some binary headers also begin with "solid")
-  const bool ascii = !(file_size >= 84 && expect == file_size) && first != std::string::npos &&
-                     head.compare(first, 5, "solid") == 0 && head.find("facet") != std::string::npos;
+  // binary when the size matches its facet count or the start holds a NUL byte (some binary
+  // headers also begin with "solid")
+  const auto scan_end = data.begin() + static_cast<long>(std::min<std::uintmax_t>(file_size, 1024));
+  const bool ascii = !(file_size >= 84 && expect == file_size) && std::find(data.begin(), scan_end, '\0') == scan_end &&
+                     first != std::string::npos && head.compare(first, 5, "solid") == 0 &&
+                     head.find("facet") != std::string::npos;
   if (!ascii) {
     if (file_size < 84) fail(path, "not an STL file (too short for a binary STL, and not ASCII 'solid ... facet')");
     if (expect != file_size)
