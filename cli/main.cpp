@@ -188,6 +188,10 @@ int cmd_param(const ParamArgs& a) {
   }
   check_output_dir(a.output);
   if (!a.stats.empty()) check_output_dir(a.stats);
+  if (!a.stats.empty() && fs::weakly_canonical(a.stats) == fs::weakly_canonical(a.output)) {
+    std::cerr << "spheremorph: " << a.stats << ": --stats and -o name the same file\n";
+    return kUsage;
+  }
   for (const std::string& in : {a.input, a.start})
     for (const std::string& out : {a.output, a.stats})
       if (!in.empty() && !out.empty() && same_file(in, out)) {
@@ -230,8 +234,11 @@ int cmd_param(const ParamArgs& a) {
   out.F = lm.mesh.F;
   write_mesh(a.output, out);
   if (!run.succeeded()) {
-    std::cerr << "spheremorph: " << a.input << ": solver did not converge (" << to_string(s.status)
-              << "); the certified-valid " << to_string(s.end_state) << " was written to " << a.output << "\n";
+    const bool own = s.end_state == EndState::FinalIterate;
+    std::cerr << "spheremorph: " << a.input << ": "
+              << (own ? "solver did not converge (" + std::string(to_string(s.status)) + ")"
+                      : "solver ended (" + std::string(to_string(s.status)) + ") at a point that is not a valid map")
+              << "; the certified-valid " << to_string(s.end_state) << " was written to " << a.output << "\n";
     return kSolveFailed;
   }
   return kOk;

@@ -48,7 +48,10 @@ nlohmann::json certificate_json(const Certificate& c) {
 
 bool ParamRun::succeeded() const {
   const SolveStatus s = solve.status;
-  return valid && (s == SolveStatus::Converged || s == SolveStatus::Acceptable || s == SolveStatus::NotRun);
+  // a converged solve whose own end point is not a valid map (the map is then an earlier iterate
+  // or the start) did not deliver what was asked
+  return valid && (s == SolveStatus::NotRun ||
+                   ((s == SolveStatus::Converged || s == SolveStatus::Acceptable) && solve.end_state == EndState::FinalIterate));
 }
 
 ParamRun run_param(const TriMesh& mesh, const ParamRequest& req) {

@@ -584,13 +584,13 @@ TriMesh read_mesh(const std::string& path, ReadInfo* info) {
   // Scale: the checks and the problem form areas and squared lengths; beyond these bounds they
   // overflow or underflow in double precision.
   const double big = mesh.V.cwiseAbs().maxCoeff();
-  if (!(big <= 1e150))
-    throw InputError(path + ": coordinates up to " + short_number(big) + " exceed 1e150 (areas would overflow); rescale the mesh");
+  if (!(big <= 1e75))
+    throw InputError(path + ": coordinates up to " + short_number(big) + " exceed 1e75 (squared areas would overflow); rescale the mesh");
   const double extent = (mesh.V.colwise().maxCoeff() - mesh.V.colwise().minCoeff()).cwiseAbs().maxCoeff();
-  if (!(extent >= 1e-150))
+  if (!(extent >= 1e-75))
     throw InputError(path + (extent == 0 ? std::string(": every vertex is at the same point")
                                          : ": the mesh's extent (largest side of its bounding box) " + short_number(extent) +
-                                               " is below 1e-150 (areas would underflow); rescale the mesh"));
+                                               " is below 1e-75 (squared areas would underflow); rescale the mesh"));
   std::vector<std::array<int, 3>> tris;
   tris.reserve(soup.polygons.size());
   int triangulated = 0;

@@ -6,8 +6,8 @@
 // declared elements are refused), every face index checked, and nothing dropped or repaired:
 // what the file says is what the checks in topology.hpp see. Polygons with more than three
 // corners are fan-triangulated (corner 0 with every consecutive pair). STL has no shared
-// vertices: its facet corners are merged by exact position. Coordinates must lie within 1e150
-// and the mesh's extent above 1e-150 (areas in double precision).
+// vertices: its facet corners are merged by exact position. Coordinates must lie within 1e75
+// and the mesh's extent above 1e-75 (squared areas in double precision).
 #include <string>
 
 #include "mesh.hpp"

@@ -136,6 +136,8 @@ TEST_F(Cli, OutputThatIsTheInputIsRefused) {
   EXPECT_NE(out_.find("refusing to overwrite"), std::string::npos) << out_;
   EXPECT_EQ(fs::file_size(p("bumpy.off")), before);
   EXPECT_EQ(run("info " + p("bumpy.off")), 0) << out_;  // still the mesh
+  EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("x.obj") + " --stats " + p("x.obj") + " --solver none"), 1) << out_;
+  EXPECT_FALSE(fs::exists(p("x.obj")));
   fs::create_directory(p("d.obj"));
   EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("d.obj") + " --solver none"), 4) << out_;
   EXPECT_NE(out_.find("is a directory"), std::string::npos) << out_;
@@ -152,6 +154,8 @@ TEST_F(Cli, SolverOptionReachesTheBackEnd) {
   EXPECT_NE(out_.find("frobnicate"), std::string::npos) << out_;
   EXPECT_FALSE(fs::exists(p("t.obj")));
   EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("t.obj") + " --solver-option novalue"), 1) << out_;
+  EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("t.obj") + " --solver none --solver-option foo=1"), 1) << out_;
+  EXPECT_FALSE(fs::exists(p("t.obj")));
 }
 
 }  // namespace

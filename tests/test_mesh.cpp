@@ -287,7 +287,7 @@ TEST_F(MeshInput, StlSizesAndStructureAreChecked) {
 TEST_F(MeshInput, CoordinatesOutOfDoubleRangeForAreas) {
   std::string big = octa_off();
   big.replace(big.find("1 0 0\n"), 5, "1e200 0 0");
-  expect_refused(write("big.off", big), "exceed 1e150");
+  expect_refused(write("big.off", big), "exceed 1e75");
   expect_refused(write("point.off", "OFF\n4 4 0\n1 1 1\n1 1 1\n1 1 1\n1 1 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n"),
                  "every vertex is at the same point");
 }

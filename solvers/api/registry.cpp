@@ -1,6 +1,7 @@
 // The back-end registry: every back-end compiled into this build, by name.
 #include <chrono>
 
+#include "backend_options.hpp"
 #include "solver.hpp"
 #ifdef SM_HAVE_IPOPT
 #include "ipopt_backend.hpp"
@@ -26,6 +27,7 @@ class NoneBackend : public Backend {
   }
   SolverSummary solve(const SphereProblem& problem, const Points& start, const SolverOptions& options) override {
     const auto t0 = std::chrono::steady_clock::now();
+    BackendOptionReader("none", options.backend_options).finish();  // it takes no options
     SolverSummary s;
     s.backend = "none";
     s.status = SolveStatus::NotRun;
