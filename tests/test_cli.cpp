@@ -155,6 +155,9 @@ TEST_F(Cli, SolverOptionReachesTheBackEnd) {
   EXPECT_FALSE(fs::exists(p("t.obj")));
   EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("t.obj") + " --solver-option novalue"), 1) << out_;
   EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("t.obj") + " --solver none --solver-option foo=1"), 1) << out_;
+  // each value valid, the combination refused by Ceres (dogleg needs a factorization)
+  EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("t.obj") + " --solver ceres --solver-option linear_solver=cgnr"), 1)
+      << out_;
   EXPECT_FALSE(fs::exists(p("t.obj")));
 }
 

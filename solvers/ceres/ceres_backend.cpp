@@ -314,6 +314,9 @@ class CeresBackend : public Backend {
                                       ? ceres::SparseLinearAlgebraLibraryTypeToString(so.sparse_linear_algebra_library_type)
                                       : "none");
     sum.options_used.emplace_back("num_threads_used", std::to_string(so.num_threads));
+    // a combination of options that Ceres refuses (e.g. dogleg with cgnr) is a bad option, found
+    // before any work (check_backend_options), not a failed solve
+    if (std::string why; !so.IsValid(&why)) throw std::invalid_argument("ceres: options refused by Ceres: " + why);
 
     double mu = c.mu_init;
     int rounds = 0, restoration_rounds = 0;
