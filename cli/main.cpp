@@ -235,9 +235,13 @@ int cmd_param(const ParamArgs& a) {
   write_mesh(a.output, out);
   if (!run.succeeded()) {
     const bool own = s.end_state == EndState::FinalIterate;
+    std::ostringstream below;
+    below << "the map's smallest det " << s.certificate.min_det << " is below the requested eps " << run.eps
+          << " (" << to_string(s.status) << ", " << s.native_status << ")";
     std::cerr << "spheremorph: " << a.input << ": "
-              << (own ? "solver did not converge (" + std::string(to_string(s.status)) + ")"
-                      : "solver ended (" + std::string(to_string(s.status)) + ") at a point that is not a valid map")
+              << (!run.meets_eps() ? below.str()
+                  : own ? "solver did not converge (" + std::string(to_string(s.status)) + ")"
+                        : "solver ended (" + std::string(to_string(s.status)) + ") at a point that is not a valid map")
               << "; the certified-valid " << to_string(s.end_state) << " was written to " << a.output << "\n";
     return kSolveFailed;
   }

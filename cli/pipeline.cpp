@@ -46,8 +46,13 @@ nlohmann::json certificate_json(const Certificate& c) {
           {"cover", c.cover},          {"max_unit_deviation", c.max_unit_deviation}};
 }
 
+bool ParamRun::meets_eps() const {
+  return solve.status == SolveStatus::NotRun || solve.certificate.min_det >= 0.5 * eps;
+}
+
 bool ParamRun::succeeded() const {
   const SolveStatus s = solve.status;
+  if (!meets_eps()) return false;
   // a converged solve whose own end point is not a valid map (the map is then an earlier iterate
   // or the start) did not deliver what was asked
   return valid && (s == SolveStatus::NotRun ||

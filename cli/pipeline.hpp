@@ -32,7 +32,12 @@ struct ParamRun {
   double eps = 0;       ///< raw det bound
   double time_init_s = 0, time_solve_s = 0, time_total_s = 0;
   bool valid = false;   ///< the returned map (solve.X) is certified valid
-  /// Requested work done: a certified map and a converged (or not requested) solve.
+  /// The map's smallest det is at least half the requested bound eps (a solver's tolerance on
+  /// det >= eps is far smaller; a back-end that could not lift a thin start's faces to eps ends
+  /// below it, e.g. newton's newton_converged_lowered_eps). Always true when no solve was run.
+  bool meets_eps() const;
+  /// Requested work done: a certified map that meets eps and a converged (or not requested) solve
+  /// that ended at its own valid point.
   bool succeeded() const;
 };
 

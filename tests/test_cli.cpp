@@ -130,6 +130,14 @@ TEST_F(Cli, CheckRequiresTheMeshsFaces) {
   EXPECT_NE(out_.find("its faces are not those of"), std::string::npos) << out_;
 }
 
+TEST_F(Cli, AMapBelowTheRequestedEpsIsNotASuccess) {
+  // eps 0.9 of the mean face's det on a thin tube: newton cannot lift every face that far from
+  // its start (it ends newton_converged_lowered_eps); the valid map is written, exit 3.
+  EXPECT_EQ(run("param " + p("tube.obj") + " -o " + p("t.obj") + " --solver newton --eps 0.9"), 3) << out_;
+  EXPECT_NE(out_.find("is below the requested eps"), std::string::npos) << out_;
+  EXPECT_EQ(run("check " + p("tube.obj") + " " + p("t.obj")), 0) << out_;
+}
+
 TEST_F(Cli, OutputThatIsTheInputIsRefused) {
   const auto before = fs::file_size(p("bumpy.off"));
   EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("bumpy.off") + " --solver none"), 1) << out_;
