@@ -175,6 +175,7 @@ nlohmann::json param_stats(const LoadedMesh& in, const std::string& input_path, 
   j["solver_status"] = s.native_status;
   j["solver_message"] = s.message;
   j["succeeded"] = run.succeeded();
+  j["meets_eps"] = run.meets_eps();
   nlohmann::json opts = nlohmann::json::object();
   for (const auto& kv : s.options_used) opts[kv.first] = kv.second;
   j["solver_options"] = opts;
