@@ -40,9 +40,10 @@ void check_output_dir(const std::string& path) {
   if (fs::is_directory(path, ec)) throw IOError(path + ": is a directory, not an output file");
 }
 
-// OUT (or --stats) naming one of the input files would overwrite it.
+// Two paths naming one file (the same path once resolved, or links to one existing file).
 bool same_file(const std::string& a, const std::string& b) {
   std::error_code ec;
+  if (fs::weakly_canonical(a, ec) == fs::weakly_canonical(b, ec) && !ec) return true;
   return fs::exists(a, ec) && fs::exists(b, ec) && fs::equivalent(a, b, ec);
 }
 
@@ -188,7 +189,7 @@ int cmd_param(const ParamArgs& a) {
   }
   check_output_dir(a.output);
   if (!a.stats.empty()) check_output_dir(a.stats);
-  if (!a.stats.empty() && fs::weakly_canonical(a.stats) == fs::weakly_canonical(a.output)) {
+  if (!a.stats.empty() && same_file(a.stats, a.output)) {
     std::cerr << "spheremorph: " << a.stats << ": --stats and -o name the same file\n";
     return kUsage;
   }
@@ -234,15 +235,15 @@ int cmd_param(const ParamArgs& a) {
   out.F = lm.mesh.F;
   write_mesh(a.output, out);
   if (!run.succeeded()) {
-    const bool own = s.end_state == EndState::FinalIterate;
-    std::ostringstream below;
-    below << "the map's smallest det " << s.certificate.min_det << " is below the requested eps " << run.eps
-          << " (" << to_string(s.status) << ", " << s.native_status << ")";
-    std::cerr << "spheremorph: " << a.input << ": "
-              << (!run.meets_eps() ? below.str()
-                  : own ? "solver did not converge (" + std::string(to_string(s.status)) + ")"
-                        : "solver ended (" + std::string(to_string(s.status)) + ") at a point that is not a valid map")
-              << "; the certified-valid " << to_string(s.end_state) << " was written to " << a.output << "\n";
+    std::cerr << "spheremorph: " << a.input << ": ";
+    if (!run.meets_eps())
+      std::cerr << "the map's smallest det " << s.certificate.min_det << " is below the requested eps " << run.eps << " ("
+                << to_string(s.status) << ", " << s.native_status << ")";
+    else if (s.end_state == EndState::FinalIterate)
+      std::cerr << "solver did not converge (" << to_string(s.status) << ")";
+    else
+      std::cerr << "solver ended (" << to_string(s.status) << ") at a point that is not a valid map";
+    std::cerr << "; the certified-valid " << to_string(s.end_state) << " was written to " << a.output << "\n";
     return kSolveFailed;
   }
   return kOk;

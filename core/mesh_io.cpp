@@ -2,17 +2,17 @@
 
 #include <algorithm>
 #include <array>
-#include <cstdint>
-#include <limits>
-#include <map>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <limits>
+#include <map>
 #include <random>
 #include <sstream>
 
@@ -38,6 +38,15 @@ struct Soup {
 [[noreturn]] void fail(const std::string& path, const std::string& why) { throw InputError(path + ": " + why); }
 [[noreturn]] void fail_line(const std::string& path, long line, const std::string& why) {
   fail(path, "line " + std::to_string(line) + ": " + why);
+}
+// line < 0: a binary file, no line to name.
+[[noreturn]] void fail_at(const std::string& path, long line, const std::string& why) {
+  if (line >= 0) fail_line(path, line, why);
+  fail(path, why);
+}
+
+std::string too_few_corners(long face, long corners) {
+  return "face " + std::to_string(face) + " has " + std::to_string(corners) + " corners (at least 3 needed)";
 }
 
 std::string lower_extension(const std::string& path) {
@@ -99,7 +108,8 @@ Eigen::Vector3d parse_point(const std::string& path, long line, long index, cons
   return p;
 }
 
-// Text lines with numbers, '\r' and (when hash_comments) everything from '#' removed; blank lines skipped.
+// The non-blank lines of a text, numbered from 1, with everything from '#' removed when
+// hash_comments.
 class LineReader {
  public:
   LineReader(std::istream& in, bool hash_comments) : in_(in), hash_(hash_comments) {}
@@ -151,9 +161,7 @@ Soup read_obj(const std::string& path) {
       s.points.push_back(parse_point(path, lr.line(), static_cast<long>(s.points.size()), t, 1));
     } else if (t[0] == "f") {
       const long face = static_cast<long>(s.polygons.size());
-      if (t.size() < 4)
-        fail_line(path, lr.line(), "face " + std::to_string(face) + " has " + std::to_string(t.size() - 1) +
-                                       " corners (at least 3 needed)");
+      if (t.size() < 4) fail_line(path, lr.line(), too_few_corners(face, static_cast<long>(t.size()) - 1));
       std::vector<int> poly;
       for (size_t k = 1; k < t.size(); ++k) {
         const std::string v = t[k].substr(0, t[k].find('/'));  // "v", "v/vt", "v//vn", "v/vt/vn"
@@ -225,7 +233,7 @@ Soup read_off(const std::string& path, std::uintmax_t file_size) {
       fail_line(path, lr.line(), "face " + std::to_string(f) + " has a malformed corner count '" + shown(t[0]) + "'" +
                                      (parse_real(t[0], x) ? " (more vertex lines than the " + std::to_string(nv) + " declared?)" : ""));
     }
-    if (k < 3) fail_line(path, lr.line(), "face " + std::to_string(f) + " has " + std::to_string(k) + " corners (at least 3 needed)");
+    if (k < 3) fail_line(path, lr.line(), too_few_corners(f, k));
     if (static_cast<long>(t.size()) - 1 < k)
       fail_line(path, lr.line(), "face " + std::to_string(f) + " declares " + std::to_string(k) + " corners but lists " +
                                      std::to_string(t.size() - 1) + " (truncated face line?)");
@@ -277,21 +285,19 @@ double ply_binary_value(const unsigned char* p, const std::string& t, bool swap)
 
 Soup read_ply(const std::string& path, std::uintmax_t file_size) {
   std::ifstream in(path, std::ios::binary);
+  LineReader lr(in, false);
   std::string line;
-  long lineno = 0;
   auto header_line = [&]() {
-    if (!std::getline(in, line)) fail(path, "truncated PLY header (no end_header line)");
-    ++lineno;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (!lr.next(line)) fail(path, "truncated PLY header (no end_header line)");
+    return tokens(line);
   };
-  header_line();
-  if (line != "ply") fail(path, "not a PLY file (the first line is not 'ply')");
+  if (header_line() != std::vector<std::string>{"ply"}) fail(path, "not a PLY file (the first line is not 'ply')");
   std::string format;
   std::vector<PlyElement> elements;
   for (;;) {
-    header_line();
-    const auto t = tokens(line);
-    if (t.empty() || t[0] == "comment" || t[0] == "obj_info") continue;
+    const auto t = header_line();
+    const long lineno = lr.line();
+    if (t[0] == "comment" || t[0] == "obj_info") continue;
     if (t[0] == "end_header") break;
     if (t[0] == "format") {
       if (t.size() != 3 || (t[1] != "ascii" && t[1] != "binary_little_endian" && t[1] != "binary_big_endian"))
@@ -321,7 +327,7 @@ Soup read_ply(const std::string& path, std::uintmax_t file_size) {
     } else {
       fail_line(path, lineno, "unknown PLY header line '" + shown(line) + "'");
     }
-    if (lineno > 100000) fail(path, "PLY header has no end_header line in its first 100000 lines");
+    if (lr.line() > 100000) fail(path, "PLY header has no end_header line in its first 100000 lines");
   }
   if (format.empty()) fail(path, "PLY header has no format line");
   // Which element and properties carry the mesh.
@@ -357,16 +363,11 @@ Soup read_ply(const std::string& path, std::uintmax_t file_size) {
       if (!(v >= 0 && v < static_cast<double>(nv)) || v != std::floor(v)) {
         std::ostringstream os;
         os << "face " << f << " refers to vertex " << v << ", out of range (0.." << nv - 1 << ")";
-        if (where >= 0) fail_line(path, where, os.str());
-        fail(path, os.str());
+        fail_at(path, where, os.str());
       }
       poly.push_back(static_cast<int>(v));
     }
-    if (poly.size() < 3) {
-      const std::string why = "face " + std::to_string(f) + " has " + std::to_string(poly.size()) + " corners (at least 3 needed)";
-      if (where >= 0) fail_line(path, where, why);
-      fail(path, why);
-    }
+    if (poly.size() < 3) fail_at(path, where, too_few_corners(f, static_cast<long>(poly.size())));
     s.polygons.push_back(std::move(poly));
   };
   // One value of property q of record r of element k (both encodings); where: its line, or -1.
@@ -375,11 +376,9 @@ Soup read_ply(const std::string& path, std::uintmax_t file_size) {
   auto take_value = [&](size_t k, size_t q, long r, double v, long where, const std::string& tok) {
     const int kk = static_cast<int>(k), qq = static_cast<int>(q);
     if (kk == ev && (qq == px || qq == py || qq == pz)) {
-      if (!std::isfinite(v)) {
-        const std::string why = "vertex " + std::to_string(r) + " has a non-finite coordinate" + (tok.empty() ? "" : " '" + shown(tok) + "'");
-        if (where >= 0) fail_line(path, where, why);
-        fail(path, why);
-      }
+      if (!std::isfinite(v))
+        fail_at(path, where, "vertex " + std::to_string(r) + " has a non-finite coordinate" +
+                                 (tok.empty() ? "" : " '" + shown(tok) + "'"));
       rec_point[qq == px ? 0 : qq == py ? 1 : 2] = v;
     }
     if (kk == ef && qq == pf) rec_idx.push_back(v);
@@ -394,12 +393,10 @@ Soup read_ply(const std::string& path, std::uintmax_t file_size) {
     for (size_t k = 0; k < elements.size(); ++k) {
       const PlyElement& e = elements[k];
       for (long r = 0; r < e.count; ++r) {
-        do {
-          if (!std::getline(in, line))
-            fail(path, "truncated: header declares " + std::to_string(e.count) + " '" + e.name + "' elements, " +
-                           std::to_string(r) + " present");
-          ++lineno;
-        } while (line.find_first_not_of(" \t\r") == std::string::npos);
+        if (!lr.next(line))
+          fail(path, "truncated: header declares " + std::to_string(e.count) + " '" + e.name + "' elements, " +
+                         std::to_string(r) + " present");
+        const long lineno = lr.line();
         const auto t = tokens(line);
         size_t at = 0;
         for (size_t q = 0; q < e.props.size(); ++q) {
@@ -427,11 +424,7 @@ Soup read_ply(const std::string& path, std::uintmax_t file_size) {
         end_record(k, r, lineno);
       }
     }
-    while (std::getline(in, line)) {
-      ++lineno;
-      if (line.find_first_not_of(" \t\r") != std::string::npos)
-        fail_line(path, lineno, "data after the declared elements");
-    }
+    if (lr.next(line)) fail_line(path, lr.line(), "data after the declared elements");
     return s;
   }
   // Binary: the rest of the file, walked record by record with bounds checks.
@@ -522,8 +515,9 @@ Soup read_stl(const std::string& path, std::uintmax_t file_size) {
     }
     return s;
   }
-  std::istringstream text(std::string(data.begin(), data.end()));
-  LineReader lr(text, false);
+  in.clear();
+  in.seekg(0);
+  LineReader lr(in, false);
   std::string line;
   lr.next(line);  // solid [name]
   std::vector<int> poly;
