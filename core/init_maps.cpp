@@ -656,7 +656,8 @@ InitResult tutte_init(const TriMesh& mesh, const Points& target, const InitOptio
     s << "tutte: removed vertex " << r << " (degree " << C.degree(r) << "), " << ni << " interior vertices; " << steps
       << " Moebius steps, |centroid| " << fmt(cen_start, 2) << " -> " << fmt(cen.norm(), 2) << ", min det "
       << chk.min_det;
-    if (!chk_start.valid()) s << "; the stereographic map had " << chk_start.folds << " folds in floating point";
+    if (!chk_start.valid()) s << "; the stereographic image of the computed planar embedding had " << chk_start.folds
+                                  << " folded faces (an exact Tutte embedding has none; the computed one is not exact)";
     res.message = s.str();
   }
   finish_rotated(res, F, X, target);

@@ -1,14 +1,16 @@
 // BackendOptionReader: parsed, range-checked, recorded, and unknown or inapplicable keys refused.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "backend_options.hpp"
 
 namespace {
 using sm::BackendOptionReader;
 
 TEST(BackendOptions, DefaultsGivenValuesAndRecording) {
-  BackendOptionReader r("demo", {{"a", "2.5"}, {"n", "7"}, {"mode", "fast"}, {"a", "3"}});
-  EXPECT_EQ(r.number("a", 1, 0, 10), 3);  // the later duplicate wins
+  BackendOptionReader r("demo", {{"a", "3"}, {"n", "7"}, {"mode", "fast"}});
+  EXPECT_EQ(r.number("a", 1, 0, 10), 3);
   EXPECT_EQ(r.number("b", 1.5, 0, 10), 1.5);
   EXPECT_EQ(r.integer("n", 1, 0, 10), 7);
   EXPECT_EQ(r.choice("mode", "slow", {"slow", "fast"}), "fast");
@@ -42,6 +44,31 @@ TEST(BackendOptions, BadValuesNameBackendKeyAndRange) {
   EXPECT_NE(message([] { BackendOptionReader("demo", {{"a", "auto"}}).number("a", 1, 0, 10); }).find("not auto"),
             std::string::npos);
   EXPECT_EQ(BackendOptionReader("demo", {{"a", "auto"}}).number_or_auto("a", 0, 1), std::nullopt);
+  // only plain decimal numbers: strtod's hexadecimal, infinity and leading spaces are refused
+  for (const char* v : {"0x10", "inf", "infinity", " 1", "1 ", "1e", ".", "+", "1e400", "--1", "1.2.3", ""})
+    EXPECT_NE(message([v] { BackendOptionReader("demo", {{"a", v}}).number("a", 1, 0, 1e300); }).find("not a number"),
+              std::string::npos)
+        << "'" << v << "'";
+  for (const char* v : {"1", "+1", "-0", "1.", ".5", "1e3", "1E+3", "2.5e-3"})
+    EXPECT_NO_THROW(BackendOptionReader("demo", {{"a", v}}).number("a", 1, -10, 1e300)) << v;
+  // an open end of the range is shown open, not as the double next to it
+  const double tiny = std::nextafter(0.0, 1.0), below_one = std::nextafter(1.0, 0.0);
+  EXPECT_NE(message([&] { BackendOptionReader("demo", {{"a", "0"}}).number("a", 0.5, tiny, below_one); })
+                .find("not a number in (0, 1)"),
+            std::string::npos);
+  EXPECT_NE(message([] { BackendOptionReader("demo", {{"a", "2"}}).number("a", 0.5, 0.5, 1); }).find("in [0.5, 1]"),
+            std::string::npos);
+}
+
+TEST(BackendOptions, AKeyGivenTwiceIsRefused) {
+  try {
+    BackendOptionReader r("demo", {{"a", "1"}, {"b", "2"}, {"a", "3"}});
+    FAIL() << "a repeated key was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("demo: option a given twice (1, 3)"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(sm::refuse_repeated_options("ipopt", {{"tol", "1e-7"}, {"tol", "1e-7"}}), std::invalid_argument);
+  EXPECT_NO_THROW(sm::refuse_repeated_options("ipopt", {{"tol", "1e-7"}, {"max_iter", "7"}}));
 }
 
 TEST(BackendOptions, UnreadKeyIsRefusedWithContext) {

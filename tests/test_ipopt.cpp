@@ -77,8 +77,23 @@ TEST(Ipopt, OptionsPassThroughAndBadOptionsThrow) {
   bool has = false;
   for (const auto& kv : s.options_used) has |= kv.first == "mu_strategy" && kv.second == "adaptive";
   EXPECT_TRUE(has);
-  o.backend_options = {{"no_such_ipopt_option", "1"}};
-  EXPECT_THROW(create_backend("ipopt")->solve(p, ico.V, o), std::invalid_argument);
+  // every refusal names the option and what it takes
+  auto refusal = [&](std::vector<std::pair<std::string, std::string>> given) {
+    o.backend_options = std::move(given);
+    try {
+      create_backend("ipopt")->solve(p, ico.V, o);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(refusal({{"no_such_ipopt_option", "1"}}), "ipopt: unknown option 'no_such_ipopt_option'");
+  EXPECT_EQ(refusal({{"tol", "abc"}}), "ipopt: option tol=abc is not a number in (0, inf)");
+  EXPECT_EQ(refusal({{"tol", "0x1p-3"}}), "ipopt: option tol=0x1p-3 is not a number in (0, inf)");
+  EXPECT_EQ(refusal({{"max_iter", "1.5"}}), "ipopt: option max_iter=1.5 is not an integer in [0, inf)");
+  EXPECT_EQ(refusal({{"mu_strategy", "fast"}}), "ipopt: option mu_strategy=fast: the value must be one of monotone, adaptive");
+  EXPECT_EQ(refusal({{"tol", "1e-7"}, {"tol", "1e-8"}}), "ipopt: option tol given twice (1e-7, 1e-8)");
+  EXPECT_NE(refusal({{"output_file", "a b.txt"}}).find("cannot be passed to Ipopt"), std::string::npos);
 }
 
 TEST(Ipopt, PaperModeTriplicatesConstraintsSameOptimum) {

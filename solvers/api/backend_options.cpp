@@ -1,14 +1,46 @@
 #include "backend_options.hpp"
 
 #include <cmath>
+#include <cstdlib>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
 namespace sm {
 
+void refuse_repeated_options(const std::string& backend,
+                             const std::vector<std::pair<std::string, std::string>>& given) {
+  std::map<std::string, std::string> seen;
+  for (const auto& [k, v] : given) {
+    auto [it, fresh] = seen.emplace(k, v);
+    if (!fresh)
+      throw std::invalid_argument(backend + ": option " + k + " given twice (" + it->second + ", " + v + ")");
+  }
+}
+
+bool is_decimal_number(const std::string& s) {
+  size_t i = 0, digits = 0;
+  auto run = [&] {
+    size_t n = 0;
+    while (i < s.size() && s[i] >= '0' && s[i] <= '9') ++i, ++n;
+    return n;
+  };
+  if (i < s.size() && (s[i] == '+' || s[i] == '-')) ++i;
+  digits += run();
+  if (i < s.size() && s[i] == '.') ++i, digits += run();
+  if (digits == 0) return false;
+  if (i < s.size() && (s[i] == 'e' || s[i] == 'E')) {
+    ++i;
+    if (i < s.size() && (s[i] == '+' || s[i] == '-')) ++i;
+    if (run() == 0) return false;
+  }
+  return i == s.size();
+}
+
 BackendOptionReader::BackendOptionReader(std::string backend,
                                          const std::vector<std::pair<std::string, std::string>>& given)
     : backend_(std::move(backend)) {
+  refuse_repeated_options(backend_, given);
   for (const auto& [k, v] : given) given_[k] = v;
 }
 
@@ -17,6 +49,22 @@ std::string BackendOptionReader::format(double v) {
   s.precision(6);
   s << v;
   return s.str();
+}
+
+namespace {
+// True when bound is the double next to a number that prints exactly ("above(0)", "below(1)"): the
+// interval is open there, and the message shows "(0" rather than "[4.94066e-324".
+bool open_at(double bound, double toward) {
+  const double inner = std::nextafter(bound, toward);
+  return std::isfinite(inner) && std::strtod(BackendOptionReader::format(inner).c_str(), nullptr) == inner;
+}
+}  // namespace
+
+std::string BackendOptionReader::interval(double lo, double hi) {
+  const double inf = std::numeric_limits<double>::infinity();
+  const bool lo_open = open_at(lo, -inf), hi_open = open_at(hi, inf);
+  return (lo_open ? "(" : "[") + format(lo_open ? std::nextafter(lo, -inf) : lo) + ", " +
+         format(hi_open ? std::nextafter(hi, inf) : hi) + (hi_open ? ")" : "]");
 }
 
 const std::string* BackendOptionReader::lookup(const std::string& key) {
@@ -31,23 +79,23 @@ void BackendOptionReader::record(const std::string& key, double value) { record(
 std::optional<double> BackendOptionReader::number_or_auto(const std::string& key, double lo, double hi) {
   const std::string* v = lookup(key);
   if (!v || *v == "auto") return std::nullopt;
-  size_t pos = 0;
   double d = 0;
-  try {
-    d = std::stod(*v, &pos);
-  } catch (const std::exception&) {
-    pos = 0;
+  bool ok = is_decimal_number(*v);
+  if (ok) {
+    try {
+      d = std::stod(*v);
+    } catch (const std::exception&) {  // out of double's range
+      ok = false;
+    }
   }
-  if (pos == 0 || pos != v->size() || !std::isfinite(d) || d < lo || d > hi)
-    throw std::invalid_argument(backend_ + ": option " + key + "=" + *v + " is not a number in [" + format(lo) + ", " +
-                                format(hi) + "]");
+  if (!ok || !std::isfinite(d) || d < lo || d > hi)
+    throw std::invalid_argument(backend_ + ": option " + key + "=" + *v + " is not a number in " + interval(lo, hi));
   return d;
 }
 
 double BackendOptionReader::number(const std::string& key, double dflt, double lo, double hi) {
   if (given(key) && given_.at(key) == "auto")
-    throw std::invalid_argument(backend_ + ": option " + key + " takes a number in [" + format(lo) + ", " + format(hi) +
-                                "], not auto");
+    throw std::invalid_argument(backend_ + ": option " + key + " takes a number in " + interval(lo, hi) + ", not auto");
   const double d = number_or_auto(key, lo, hi).value_or(dflt);
   record(key, d);
   return d;

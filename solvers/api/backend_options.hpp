@@ -14,9 +14,18 @@
 
 namespace sm {
 
+/// Throws std::invalid_argument naming the back-end and the key when a key occurs twice in given
+/// (which of two values was meant cannot be known).
+void refuse_repeated_options(const std::string& backend, const std::vector<std::pair<std::string, std::string>>& given);
+
+/// True for a plain decimal number: [+-] digits [. digits] [e [+-] digits], at least one digit in
+/// the mantissa, nothing before or after (no hexadecimal, inf, nan or spaces, which strtod takes).
+bool is_decimal_number(const std::string& s);
+
 class BackendOptionReader {
  public:
-  /// backend: the name used in messages ("nlopt: option ..."). Later duplicates of a key win.
+  /// backend: the name used in messages ("nlopt: option ..."). A key given twice is refused
+  /// (refuse_repeated_options).
   BackendOptionReader(std::string backend, const std::vector<std::pair<std::string, std::string>>& given);
 
   /// A number in [lo, hi] (default dflt when not given); recorded.
@@ -43,6 +52,9 @@ class BackendOptionReader {
 
   /// The formatting of recorded numbers (6 significant digits).
   static std::string format(double v);
+  /// "[lo, hi]" for messages; an end that is the double next to a printable number (the open
+  /// bound of std::nextafter(0, inf)) is shown open, "(0, 1]".
+  static std::string interval(double lo, double hi);
 
  private:
   const std::string* lookup(const std::string& key);

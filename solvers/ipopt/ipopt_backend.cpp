@@ -9,6 +9,8 @@
 // and the stats say which (EndState).
 #include "ipopt_backend.hpp"
 
+#include "backend_options.hpp"
+
 #include <IpIpoptApplication.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
@@ -25,6 +27,57 @@ namespace {
 using Ipopt::Index;
 using Ipopt::Number;
 using Clock = std::chrono::steady_clock;
+
+// Checks one caller option against Ipopt's registry before Ipopt reads it, so that a refusal names
+// the option and what it takes (Ipopt's stream reader only fails, and with print_level 0 silently).
+void check_ipopt_option(Ipopt::RegisteredOptions& registry, const std::string& key, const std::string& value) {
+  Ipopt::SmartPtr<const Ipopt::RegisteredOption> opt = registry.GetOption(key);
+  if (Ipopt::IsNull(opt)) throw std::invalid_argument("ipopt: unknown option '" + key + "'");
+  const std::string given = "ipopt: option " + key + "=" + value;
+  if (value.empty() || value.find_first_of(" \t\r\n\"") != std::string::npos)  // Ipopt reads options as tokens
+    throw std::invalid_argument(given + ": an empty value or one with spaces or quotes cannot be passed to Ipopt");
+  auto bound = [](bool has, bool strict, double v, bool lower) {
+    if (!has) return std::string(lower ? "(-inf" : "inf)");
+    const std::string n = BackendOptionReader::format(v);
+    return lower ? (strict ? "(" : "[") + n : n + (strict ? ")" : "]");
+  };
+  switch (opt->Type()) {
+    case Ipopt::OT_Number: {
+      bool ok = is_decimal_number(value);
+      double d = 0;
+      if (ok) {
+        try {
+          d = std::stod(value);
+        } catch (const std::exception&) {
+          ok = false;
+        }
+      }
+      if (!ok || !std::isfinite(d) || !opt->IsValidNumberSetting(d))
+        throw std::invalid_argument(given + " is not a number in " +
+                                    bound(opt->HasLower(), opt->LowerStrict(), opt->HasLower() ? opt->LowerNumber() : 0, true) +
+                                    ", " +
+                                    bound(opt->HasUpper(), opt->UpperStrict(), opt->HasUpper() ? opt->UpperNumber() : 0, false));
+      break;
+    }
+    case Ipopt::OT_Integer: {
+      const bool digits = !value.empty() && value.find_first_not_of("0123456789", value[0] == '-' ? 1 : 0) == std::string::npos &&
+                          value != "-" && value.size() < 10;
+      if (!digits || !opt->IsValidIntegerSetting(static_cast<Index>(std::stol(value))))
+        throw std::invalid_argument(given + " is not an integer in " +
+                                    bound(opt->HasLower(), false, opt->HasLower() ? opt->LowerInteger() : 0, true) + ", " +
+                                    bound(opt->HasUpper(), false, opt->HasUpper() ? opt->UpperInteger() : 0, false));
+      break;
+    }
+    case Ipopt::OT_String:
+      if (!opt->IsValidStringSetting(value)) {
+        std::string list;
+        for (const auto& e : opt->GetValidStrings()) list += (list.empty() ? "" : ", ") + e.value_;
+        throw std::invalid_argument(given + ": the value must be one of " + list);
+      }
+      break;
+    default: throw std::invalid_argument("ipopt: option '" + key + "' has an unknown type");
+  }
+}
 
 const char* native_name(Ipopt::ApplicationReturnStatus s) {
   switch (s) {
@@ -186,6 +239,8 @@ class IpoptBackend : public Backend {
     for (const auto& kv : options.backend_options) opt_text << kv.first << " " << kv.second << "\n";
 
     Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+    refuse_repeated_options("ipopt", options.backend_options);
+    for (const auto& kv : options.backend_options) check_ipopt_option(*app->RegOptions(), kv.first, kv.second);
     std::istringstream in(opt_text.str());
     Ipopt::ApplicationReturnStatus st = app->Initialize(in);
     if (st != Ipopt::Solve_Succeeded) {
@@ -212,7 +267,11 @@ class IpoptBackend : public Backend {
         sum.status = nlp->time_limit_hit() ? SolveStatus::TimeLimit : SolveStatus::Failed;
         break;
       case Ipopt::Infeasible_Problem_Detected: sum.status = SolveStatus::Infeasible; break;
-      case Ipopt::Invalid_Option: throw std::invalid_argument("ipopt: invalid option value");
+      case Ipopt::Invalid_Option: {  // a combination Ipopt refuses only when it starts
+        std::string keys;
+        for (const auto& kv : options.backend_options) keys += " " + kv.first + "=" + kv.second;
+        throw std::invalid_argument("ipopt: Ipopt refused the options (Invalid_Option) among:" + keys);
+      }
       default: sum.status = SolveStatus::Failed; break;
     }
     sum.message = std::string("Ipopt returned ") + sum.native_status;
