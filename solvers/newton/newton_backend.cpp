@@ -126,7 +126,9 @@
 // Options (SolverOptions::backend_options; an unknown key or a bad value throws
 // std::invalid_argument): see parse_options() for the list and defaults; every option is
 // reported with its value in SolverSummary::options_used. SM_NEWTON_DEBUG in the environment
-// prints one line per Newton step on stderr.
+// prints one line per Newton step on stderr; with SM_NEWTON_INERTIA as well, every exact step
+// also factorizes the uncorrected matrix and prints its number of negative pivots (= negative
+// eigenvalues), a diagnostic that costs one more factorization per step.
 #include "newton_backend.hpp"
 
 #include <Eigen/Sparse>
@@ -311,7 +313,9 @@ struct ThreadScope {
 
 class NewtonBackend : public Backend {
  public:
-  NewtonBackend() : debug_(std::getenv("SM_NEWTON_DEBUG") != nullptr) {}
+  NewtonBackend()
+      : debug_(std::getenv("SM_NEWTON_DEBUG") != nullptr),
+        inertia_(debug_ && std::getenv("SM_NEWTON_INERTIA") != nullptr) {}
   BackendInfo info() const override { return newton_backend_info(); }
 
   SolverSummary solve(const SphereProblem& problem, const Points& start, const SolverOptions& options) override {
@@ -462,9 +466,9 @@ class NewtonBackend : public Backend {
     // at least floor_rel * sigma. Returns the delta used (in units of sigma), or -1.
     double delta_exact = 0, delta_proj = 0;  // the last corrections, per kind of matrix
 
-    auto factor = [&](const std::vector<double>& hfv, double& delta_last, double max_rel, double floor_rel) {
-      const auto tf = Clock::now();
-      double* hv = H.valuePtr();
+    // The matrix values without correction: the barrier blocks hb plus the objective's hfv on
+    // the diagonal. Returns sigma, the objective's mean curvature (at least 1e-8).
+    auto load_matrix = [&](double* hv, const std::vector<double>& hfv) {
       std::copy(hb.begin(), hb.end(), hv);
       double sigma = 0;
       for (int i = 0; i < n; ++i) {
@@ -472,7 +476,13 @@ class NewtonBackend : public Backend {
         hv[dp[0]] += hfv[i], hv[dp[2]] += hfv[i];
         sigma += std::abs(hfv[i]);
       }
-      sigma = std::max(sigma / n, 1e-8);
+      return std::max(sigma / n, 1e-8);
+    };
+
+    auto factor = [&](const std::vector<double>& hfv, double& delta_last, double max_rel, double floor_rel) {
+      const auto tf = Clock::now();
+      double* hv = H.valuePtr();
+      const double sigma = load_matrix(hv, hfv);
       const double delta_min = opt.regularization, delta_max = max_rel;
       double delta = delta_last > 0 ? std::max(delta_min, delta_last / opt.correction_decay) : delta_min;
       delta = std::max(delta, floor_rel);
@@ -533,9 +543,8 @@ class NewtonBackend : public Backend {
         if (!r) ++reduced_fallbacks;
         return r;
       };
-      double sigma = 0;
-      for (int i = 0; i < n; ++i) sigma += std::abs(hfv[i]);
-      sigma = std::max(sigma / n, 1e-8);
+      double* hv = H.valuePtr();
+      const double sigma = load_matrix(hv, hfv);
       model.face_coupling(coupling.data());
       const Faces& F = problem.faces();
       // The strong set for the threshold thr x sigma; thr from reduced_tol up by x3 (to
@@ -584,13 +593,7 @@ class NewtonBackend : public Backend {
         sidx_prev = sidx, hs_ready = true, ++reduced_analyses;
         t_analysis += std::chrono::duration<double>(Clock::now() - tan).count();
       }
-      // Matrix values (as factor(): hb + hf on the diagonal + delta sigma I), delta loop.
-      double* hv = H.valuePtr();
-      std::copy(hb.begin(), hb.end(), hv);
-      for (int i = 0; i < n; ++i) {
-        const auto& dp = model.diagonal_positions(i);
-        hv[dp[0]] += hfv[i], hv[dp[2]] += hfv[i];
-      }
+      // Matrix values (loaded above, as in factor()) + delta sigma I, delta loop.
       const double delta_min = opt.regularization;
       double delta = delta_last > 0 ? std::max(delta_min, delta_last / opt.correction_decay) : delta_min;
       double delta_in = 0, used = -1;
@@ -721,6 +724,16 @@ class NewtonBackend : public Backend {
         else
           capped_faces += model.assemble(mode, mu_h, cap.data(), hb.data());
         t_asm += std::chrono::duration<double>(Clock::now() - ta).count();
+        if (inertia_) {  // diagnostic: the inertia of the uncorrected matrix (one more factorization)
+          SpMat Hd = H;
+          load_matrix(Hd.valuePtr(), hf);
+          Eigen::SimplicialLDLT<SpMat, Eigen::Lower, Eigen::AMDOrdering<int>> ld;
+          ld.compute(Hd);
+          int neg = 0;
+          double dmin = 0;
+          for (int k = 0; k < ld.vectorD().size(); ++k) neg += ld.vectorD()[k] < 0, dmin = std::min(dmin, ld.vectorD()[k]);
+          std::fprintf(stderr, "inertia: %d negative pivots of %d (most negative pivot %.3e)\n", neg, 2 * n, dmin);
+        }
         if (opt.reduced_tol > 0 && reduced_step(hf, delta_exact, g, lam2))
           ok = true, ++reduced_steps;
         else
@@ -989,7 +1002,8 @@ class NewtonBackend : public Backend {
   }
 
  private:
-  bool debug_ = false;  // SM_NEWTON_DEBUG set: one line per Newton step on stderr
+  bool debug_ = false;    // SM_NEWTON_DEBUG set: one line per Newton step on stderr
+  bool inertia_ = false;  // and SM_NEWTON_INERTIA: the negative pivots of the uncorrected exact matrix
 };
 
 }  // namespace
