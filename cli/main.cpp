@@ -31,22 +31,6 @@ double seconds_since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
-void check_output_dir(const std::string& path) {
-  fs::path dir = fs::path(path).parent_path();
-  if (dir.empty()) dir = ".";
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) throw IOError(path + ": output directory " + dir.string() + " does not exist");
-  if (access(dir.c_str(), W_OK) != 0) throw IOError(path + ": output directory " + dir.string() + " is not writable");
-  if (fs::is_directory(path, ec)) throw IOError(path + ": is a directory, not an output file");
-}
-
-// Two paths naming one file (the same path once resolved, or links to one existing file).
-bool same_file(const std::string& a, const std::string& b) {
-  std::error_code ec;
-  if (fs::weakly_canonical(a, ec) == fs::weakly_canonical(b, ec) && !ec) return true;
-  return fs::exists(a, ec) && fs::exists(b, ec) && fs::equivalent(a, b, ec);
-}
-
 int cmd_info(const std::string& in, bool json) {
   ReadInfo ri;
   TriMesh mesh = read_mesh(in, &ri);
@@ -187,8 +171,8 @@ int cmd_param(const ParamArgs& a) {
     std::cerr << "spheremorph: " << a.output << ": output extension must be .obj, .off or .ply\n";
     return kUsage;
   }
-  check_output_dir(a.output);
-  if (!a.stats.empty()) check_output_dir(a.stats);
+  check_output_file(a.output);
+  if (!a.stats.empty()) check_output_file(a.stats);
   if (!a.stats.empty() && same_file(a.stats, a.output)) {
     std::cerr << "spheremorph: " << a.stats << ": --stats and -o name the same file\n";
     return kUsage;

@@ -192,14 +192,12 @@ nlohmann::json param_stats(const LoadedMesh& in, const std::string& input_path, 
   return j;
 }
 
-void write_json_file(const std::string& path, const nlohmann::json& j) {
+void write_text_file(const std::string& path, const std::string& text) {
   namespace fs = std::filesystem;
   const fs::path target(path);
   const fs::path tmp = target.string() + ".tmp" + std::to_string(::getpid());
   std::error_code ec;
   {
-    // Invalid UTF-8 (e.g. in a file name) is replaced rather than failing after all the work.
-    const std::string text = j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
     std::ofstream out(tmp);
     if (out) out << text;
     if (!out) {
@@ -213,6 +211,29 @@ void write_json_file(const std::string& path, const nlohmann::json& j) {
     fs::remove(tmp, ec);
     throw IOError(path + ": cannot be moved into place");
   }
+}
+
+void write_json_file(const std::string& path, const nlohmann::json& j) {
+  // Invalid UTF-8 (e.g. in a file name) is replaced rather than failing after all the work.
+  write_text_file(path, j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
+}
+
+void check_output_file(const std::string& path) {
+  namespace fs = std::filesystem;
+  if (path.empty()) throw IOError("an output file name is empty");
+  fs::path dir = fs::path(path).parent_path();
+  if (dir.empty()) dir = ".";
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throw IOError(path + ": output directory " + dir.string() + " does not exist");
+  if (access(dir.c_str(), W_OK) != 0) throw IOError(path + ": output directory " + dir.string() + " is not writable");
+  if (fs::is_directory(path, ec)) throw IOError(path + ": is a directory, not an output file");
+}
+
+bool same_file(const std::string& a, const std::string& b) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::weakly_canonical(a, ec) == fs::weakly_canonical(b, ec) && !ec) return true;
+  return fs::exists(a, ec) && fs::exists(b, ec) && fs::equivalent(a, b, ec);
 }
 
 }  // namespace sm

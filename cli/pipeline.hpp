@@ -55,7 +55,18 @@ nlohmann::json certificate_json(const Certificate& c);
 /// Machine and revision identity recorded with every result.
 nlohmann::json run_identity();
 
-/// Writes JSON to a temporary file beside path, then renames it into place. Throws IOError.
+/// Writes text to a temporary file beside path, then renames it into place, so that a failed
+/// write leaves an existing file as it was and a reader never sees half a file. Throws IOError.
+void write_text_file(const std::string& path, const std::string& text);
+
+/// write_text_file of the JSON (2-space indent; invalid UTF-8 replaced). Throws IOError.
 void write_json_file(const std::string& path, const nlohmann::json& j);
+
+/// Checks, before any work, that path can be an output file: its directory exists and is
+/// writable, and path is not a directory. Throws IOError naming path and the problem.
+void check_output_file(const std::string& path);
+
+/// Two paths naming one file (the same path once resolved, or links to one existing file).
+bool same_file(const std::string& a, const std::string& b);
 
 }  // namespace sm

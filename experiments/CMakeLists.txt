@@ -8,14 +8,14 @@ target_link_libraries(bench_kernels PRIVATE sm_param benchmark::benchmark_main)
 # Shared by the experiment programs: generated meshes by spec, the scaling fit.
 add_library(sm_experiment_common experiment_common.cpp)
 target_include_directories(sm_experiment_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(sm_experiment_common PUBLIC sm_mesh)
+target_link_libraries(sm_experiment_common PUBLIC sm_mesh sm_solver_api)
 
 add_executable(sm_time_param time_param.cpp)
 target_link_libraries(sm_time_param PRIVATE sm_pipeline sm_experiment_common)
 
 # Native barrier-Newton back-end against Ipopt from the same start (results/newton/).
 add_executable(bench_newton bench_newton.cpp)
-target_link_libraries(bench_newton PRIVATE sm_pipeline sm_revision)
+target_link_libraries(bench_newton PRIVATE sm_pipeline sm_experiment_common sm_revision)
 
 # The experiments runner: declared matrices (experiments/tables/*.json) of meshes x inits x back-ends.
 add_executable(sm_experiment experiment.cpp)

@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
+#include <stdexcept>
 
+#include "backend_options.hpp"
 #include "errors.hpp"
 #include "shapes.hpp"
 
@@ -10,17 +13,49 @@ namespace sm {
 
 bool is_generated_spec(const std::string& spec) { return spec.rfind("gen:", 0) == 0; }
 
+double parse_number_arg(const std::string& flag, const std::string& value, double lo, double hi) {
+  double v = 0;
+  bool ok = is_decimal_number(value);
+  if (ok) {
+    try {
+      v = std::stod(value);
+    } catch (const std::exception&) {  // beyond double's range
+      ok = false;
+    }
+  }
+  if (!ok || !std::isfinite(v) || v < lo || v > hi)
+    throw std::invalid_argument(flag + " expects a number in " + BackendOptionReader::interval(lo, hi) + ", got '" +
+                                value + "'");
+  return v;
+}
+
+long parse_integer_arg(const std::string& flag, const std::string& value, long lo, long hi) {
+  const bool digits = !value.empty() && value.size() <= 18 &&
+                      value.find_first_not_of("0123456789", value[0] == '-' || value[0] == '+' ? 1 : 0) ==
+                          std::string::npos &&
+                      value.find_first_of("0123456789") != std::string::npos;
+  const long v = digits ? std::stol(value) : 0;
+  if (!digits || v < lo || v > hi)
+    throw std::invalid_argument(flag + " expects an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                                "], got '" + value + "'");
+  return v;
+}
+
 LoadedMesh generate_mesh(const std::string& spec) {
   const auto colon = spec.find(':', 4);
   const std::string kind = colon == std::string::npos ? "" : spec.substr(4, colon - 4);
   const std::string ls = colon == std::string::npos ? "" : spec.substr(colon + 1);
+  const bool tube = kind == "tube";
   int level = -1;
-  if (!ls.empty() && ls.size() < 3 && std::all_of(ls.begin(), ls.end(), [](unsigned char c) { return std::isdigit(c); }))
+  if (!ls.empty() && ls.size() <= 3 && std::all_of(ls.begin(), ls.end(), [](unsigned char c) { return std::isdigit(c); }))
     level = std::stoi(ls);
-  if (!is_generated_spec(spec) || level < 0 || level > 8 || (kind != "icosphere" && kind != "bumpy"))
-    throw InputError(spec + ": expected gen:icosphere:L or gen:bumpy:L, L in 0..8");
+  const bool in_range = tube ? level >= 3 && level <= 300 : level >= 0 && level <= 8;
+  if (!is_generated_spec(spec) || !in_range || (kind != "icosphere" && kind != "bumpy" && !tube))
+    throw InputError(spec + ": expected gen:icosphere:L or gen:bumpy:L (L in 0..8), or gen:tube:S (S in 3..300)");
   LoadedMesh lm;
-  lm.mesh = kind == "icosphere" ? shapes::icosphere(level) : shapes::bumpy_sphere(level, 0.3, 7u);
+  if (kind == "icosphere") lm.mesh = shapes::icosphere(level);
+  else if (kind == "bumpy") lm.mesh = shapes::bumpy_sphere(level, 0.3, 7u);
+  else lm.mesh = shapes::bent_tube(3 * level, level, 8.0, 0.5, 3.0);
   check_mesh_or_throw(lm.mesh, spec, &lm.topology, &lm.reoriented_faces);
   return lm;
 }

@@ -9,11 +9,19 @@
 
 namespace sm {
 
+/// A command-line number: a plain decimal (no hexadecimal, inf or nan), finite and in [lo, hi].
+/// Throws std::invalid_argument "FLAG expects a number in [lo, hi], got 'VALUE'".
+double parse_number_arg(const std::string& flag, const std::string& value, double lo, double hi);
+/// The same for an integer in [lo, hi] ("FLAG expects an integer in ...").
+long parse_integer_arg(const std::string& flag, const std::string& value, long lo, long hi);
+
 /// True for "gen:KIND:L" specs.
 bool is_generated_spec(const std::string& spec);
 
 /// gen:icosphere:L (icosphere of level L) or gen:bumpy:L (bumpy sphere of level L, amplitude 0.3,
-/// seed 7), L in 0..8, checked like a file. Throws InputError naming the spec for a bad one.
+/// seed 7), L in 0..8, or gen:tube:S (the same bent tube, length 8, radius 0.5, bend 3 rad, whose
+/// eq. 7 projection folds, with S sides and 3 S rings, about 3 S^2 vertices), S in 3..300; checked
+/// like a file. Throws InputError naming the spec for a bad one.
 LoadedMesh generate_mesh(const std::string& spec);
 
 /// A file path is read and checked (load_and_check_mesh); a gen: spec is generated.
