@@ -24,7 +24,7 @@ target_compile_definitions(sm_experiment PRIVATE SM_SOURCE_DIR="${CMAKE_SOURCE_D
 
 # Morph renderer throughput through OSMesa (results/bench_render.json).
 add_executable(bench_render bench_render.cpp)
-target_link_libraries(bench_render PRIVATE sm_render nlohmann_json::nlohmann_json CLI11::CLI11)
+target_link_libraries(bench_render PRIVATE sm_render sm_pipeline nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_definitions(bench_render PRIVATE SM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 target_link_libraries(bench_render PRIVATE sm_revision)
 

@@ -20,6 +20,11 @@
 // before and after, and the newton back-end's message (its time split). A table is printed to
 // stdout; for every mesh the relative objective gap and the speed-up of newton over each other
 // back-end are printed.
+//
+// Exit codes: 0 every mesh was run (whatever the solvers' outcomes); 1 usage error (found before
+// any work: bad numbers, unknown solver, init or back-end option, an --out that is an input or
+// cannot be written); 2 a mesh could not be read, was refused, or had no valid start (the others
+// are still run); 4 --out cannot be written.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -33,6 +38,7 @@
 
 #include "decimate.hpp"
 #include "errors.hpp"
+#include "experiment_common.hpp"
 #include "init_maps.hpp"
 #include "mesh.hpp"
 #include "multilevel.hpp"
@@ -70,23 +76,6 @@ void reset_peak_rss() {
   if (out) out << "5";
 }
 
-LoadedMesh load_mesh(const std::string& spec) {
-  if (spec.rfind("gen:", 0) != 0) return load_and_check_mesh(spec);
-  const auto colon = spec.find(':', 4);
-  if (colon == std::string::npos) throw InputError(spec + ": expected gen:icosphere:L, gen:bumpy:L or gen:tube:S");
-  const std::string kind = spec.substr(4, colon - 4);
-  const int level = std::stoi(spec.substr(colon + 1));
-  LoadedMesh lm;
-  if (kind == "icosphere") lm.mesh = shapes::icosphere(level);
-  else if (kind == "bumpy") lm.mesh = shapes::bumpy_sphere(level, 0.3, 7u);
-  // the same bent tube (length 8, radius 0.5, bend 3 rad: eq. 7 folds it) at every resolution:
-  // `level` sides, 3 x level rings, about 3 level^2 vertices
-  else if (kind == "tube") lm.mesh = shapes::bent_tube(3 * level, level, 8.0, 0.5, 3.0);
-  else throw InputError(spec + ": unknown generator");
-  check_mesh_or_throw(lm.mesh, spec, &lm.topology, &lm.reoriented_faces);
-  return lm;
-}
-
 std::vector<std::string> split(const std::string& s, char c) {
   std::vector<std::string> out;
   std::stringstream ss(s);
@@ -101,6 +90,13 @@ std::pair<std::string, std::string> key_value(const std::string& kv) {
   if (eq == std::string::npos || eq == 0) throw std::invalid_argument("expected KEY=VALUE, got '" + kv + "'");
   return {kv.substr(0, eq), kv.substr(eq + 1)};
 }
+
+const char* kUsage =
+    "usage: bench_newton [--solvers newton,ipopt] [--init auto|laplace|barycentric|tutte|multilevel] [--local-unfold]\n"
+    "                    [--time-limit S] [--ipopt-time-limit S] [--opt KEY=VALUE]... [--ipopt-opt KEY=VALUE]...\n"
+    "                    [--repeats N] [--lod V] [--loop K] [--out FILE.json] MESH...\n"
+    "  MESH: a mesh file, or gen:icosphere:L / gen:bumpy:L (L in 0..8) / gen:tube:S (S in 3..300)\n"
+    "  --opt / --ipopt-opt: back-end options of newton / ipopt; --time-limit 0: none\n";
 
 }  // namespace
 
@@ -118,34 +114,66 @@ int main(int argc, char** argv) {
         if (i + 1 >= argc) throw std::invalid_argument(a + " expects a value");
         return argv[++i];
       };
+      if (a == "-h" || a == "--help") {
+        std::cout << kUsage;
+        return 0;
+      }
       if (a == "--solvers") solvers = split(val(), ',');
       else if (a == "--init") init = val();
       else if (a == "--local-unfold") local_unfold = true;
-      else if (a == "--time-limit") time_limit = std::stod(val());
-      else if (a == "--ipopt-time-limit") ipopt_time_limit = std::stod(val());
+      else if (a == "--time-limit") time_limit = parse_number_arg(a, val(), 0, 1e9);
+      else if (a == "--ipopt-time-limit") ipopt_time_limit = parse_number_arg(a, val(), 0, 1e9);
       else if (a == "--opt") nopt.push_back(key_value(val()));
       else if (a == "--ipopt-opt") iopt.push_back(key_value(val()));
-      else if (a == "--repeats") repeats = std::stoi(val());
-      else if (a == "--lod") lod = std::stoi(val());
-      else if (a == "--loop") loop = std::stoi(val());
+      else if (a == "--repeats") repeats = static_cast<int>(parse_integer_arg(a, val(), 1, 1000000));
+      else if (a == "--lod") lod = static_cast<int>(parse_integer_arg(a, val(), 4, 100000000));
+      else if (a == "--loop") loop = static_cast<int>(parse_integer_arg(a, val(), 0, 4));
       else if (a == "--out") out = val();
       else if (a.size() > 1 && a[0] == '-') throw std::invalid_argument("unknown option " + a);
       else meshes.push_back(a);
     }
     if (meshes.empty()) throw std::invalid_argument("no mesh given");
+    if (solvers.empty()) throw std::invalid_argument("--solvers names no back-end");
+    parse_init_method(init);  // throws for an unknown one
+    if (!nopt.empty() && std::find(solvers.begin(), solvers.end(), "newton") == solvers.end())
+      throw std::invalid_argument("--opt given but newton is not among --solvers");
+    if (!iopt.empty() && std::find(solvers.begin(), solvers.end(), "ipopt") == solvers.end())
+      throw std::invalid_argument("--ipopt-opt given but ipopt is not among --solvers");
+    // every back-end and its options checked before any work (a bad option would otherwise end
+    // the batch after the back-ends before it had run)
+    for (const std::string& solver : solvers) {
+      auto backend = create_backend(solver);
+      if (!backend) throw std::invalid_argument("solver '" + solver + "' is not compiled in");
+      SolverOptions so;
+      so.backend_options = solver == "newton" ? nopt : solver == "ipopt" ? iopt : decltype(nopt){};
+      check_backend_options(*backend, so);
+    }
+    if (!out.empty())
+      for (const std::string& m : meshes)
+        if (!is_generated_spec(m) && same_file(m, out))
+          throw std::invalid_argument("--out " + out + " is the input mesh " + m + "; refusing to overwrite it");
   } catch (const std::exception& e) {
-    std::cerr << "bench_newton: " << e.what() << "\n";
+    std::cerr << "bench_newton: " << e.what() << "\n" << kUsage;
     return 1;
+  }
+  if (!out.empty()) {
+    try {
+      check_output_file(out);
+    } catch (const std::exception& e) {
+      std::cerr << "bench_newton: " << e.what() << "\n";
+      return 4;
+    }
   }
   if (ipopt_time_limit < 0) ipopt_time_limit = time_limit;
 
   nlohmann::json records = nlohmann::json::array();
+  bool bad_input = false;
   std::printf("%-22s %7s %-8s %6s %9s %14s %-16s %-16s %6s %s\n", "mesh", "V", "solver", "iter", "solve_s",
               "objective", "status", "end_state", "MiB", "load");
   for (const std::string& spec : meshes) {
     LoadedMesh lm;
     try {
-      lm = load_mesh(spec);
+      lm = load_mesh_spec(spec);
       if (lod > 0) {
         DecimateOptions dopt;
         dopt.target_vertices = lod;
@@ -155,6 +183,7 @@ int main(int argc, char** argv) {
       if (lod > 0 || loop > 0) check_mesh_or_throw(lm.mesh, spec, &lm.topology, &lm.reoriented_faces);
     } catch (const std::exception& e) {
       std::cerr << "bench_newton: " << e.what() << "\n";
+      bad_input = true;
       continue;
     }
     const TriMesh& mesh = lm.mesh;
@@ -173,6 +202,8 @@ int main(int argc, char** argv) {
                              (lod > 0 ? "-lod" + std::to_string(lod) : "") + (loop > 0 ? "-loop" + std::to_string(loop) : "");
     if (!start.success) {
       std::printf("%-22s init failed: %s\n", name.c_str(), start.message.c_str());
+      std::cerr << "bench_newton: " << spec << ": no valid start (" << start.message << ")\n";
+      bad_input = true;
       continue;
     }
     struct Outcome {
@@ -182,11 +213,7 @@ int main(int argc, char** argv) {
     std::vector<Outcome> outcomes;  // per solver: its last repeat
     for (const std::string& solver : solvers) {
       for (int r = 0; r < repeats; ++r) {
-        auto backend = create_backend(solver);
-        if (!backend) {
-          std::cerr << "bench_newton: solver '" << solver << "' not compiled in\n";
-          break;
-        }
+        auto backend = create_backend(solver);  // checked before the loop
         SolverOptions so;
         so.keep_trace = false;
         so.time_limit_s = solver == "ipopt" ? ipopt_time_limit : time_limit;
@@ -251,5 +278,5 @@ int main(int argc, char** argv) {
       }
     }
   }
-  return 0;
+  return bad_input ? 2 : 0;
 }

@@ -39,6 +39,7 @@
 
 #include "revision.hpp"
 #include "mesh_io.hpp"
+#include "pipeline.hpp"
 #include "render.hpp"
 #include "shapes.hpp"
 
@@ -101,9 +102,15 @@ int main(int argc, char** argv) {
   app.add_option("--out", out, "JSON record to write");
   app.add_option("--size", sizes, "frame width and height in pixels (several: one set of runs each)");
   app.add_option("--frames", frames, "frames per run");
-  app.add_option("--repeats", repeats, "runs per configuration (the fastest is recorded)")->check(CLI::PositiveNumber);
+  app.add_option("--repeats", repeats, "runs per configuration (the fastest is recorded)")->check(CLI::Range(1, 1000));
   app.add_option("--work", work, "directory for the frames (default: a temporary one, removed afterwards)");
   CLI11_PARSE(app, argc, argv);
+  try {
+    sm::check_output_file(out);  // before the work, not after it
+  } catch (const std::exception& e) {
+    std::cerr << "bench_render: " << e.what() << "\n";
+    return 4;
+  }
 
   std::vector<Case> cases;
   {
@@ -189,11 +196,11 @@ int main(int argc, char** argv) {
     }
   }
   if (own_work) fs::remove_all(work_dir);
-  std::ofstream f(out);
-  f << record.dump(2) << "\n";
-  if (!f) {
-    std::cerr << "bench_render: cannot write " << out << "\n";
-    return 1;
+  try {
+    sm::write_json_file(out, record);
+  } catch (const std::exception& e) {
+    std::cerr << "bench_render: " << e.what() << "\n";
+    return 4;
   }
   std::printf("wrote %s\n", out.c_str());
   return 0;

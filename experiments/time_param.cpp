@@ -5,8 +5,9 @@
 //   sm_time_param --report FILE.json [--fit]
 //
 // MESH is a mesh file (read and checked with sm::load_and_check_mesh) or a generated mesh:
-// gen:icosphere:L (icosphere of subdivision level L) or gen:bumpy:L (bumpy sphere of level L,
-// amplitude 0.3, seed 7), so the command runs without any downloaded data.
+// gen:icosphere:L (icosphere of subdivision level L), gen:bumpy:L (bumpy sphere of level L,
+// amplitude 0.3, seed 7) or gen:tube:S (a bent tube with S sides), so the command runs without any
+// downloaded data.
 //
 // Every mesh is run N times (--repeats, default 1). Every run's record (sm::param_stats without
 // the per-iteration trace, plus "repeat", "repeats", "env" and "load_average_before") is appended to a JSON array, written
@@ -21,8 +22,10 @@
 // (time ~ c |V|^b). Meshes whose solve did not converge (time limit, failure) are listed and left
 // out of the fit, since their times are censored.
 //
-// Exit codes: 0 every mesh was run (whatever the solver's outcome); 1 usage error; 2 a mesh could
-// not be read or was refused (the others are still run); 4 the output cannot be written.
+// Exit codes: 0 every mesh was run (whatever the solver's outcome); 1 usage error (also an --out
+// that is an input mesh); 2 a mesh could not be read or was refused (the others are still run), or
+// the --append / --report file is not a file of run records; 4 the output cannot be written (its
+// directory missing or unwritable, checked before any work).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -31,6 +34,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -52,7 +56,7 @@ const char* kUsage =
     "usage: sm_time_param [--solver NAME] [--init auto|laplace|barycentric|tutte] [--repeats N]\n"
     "                     [--time-limit S] [--max-iter N] [--out FILE.json [--append]] [--fit] MESH...\n"
     "       sm_time_param --report FILE.json [--fit]\n"
-    "  MESH: a mesh file, or gen:icosphere:L / gen:bumpy:L (generated, level L)\n"
+    "  MESH: a mesh file, or gen:icosphere:L / gen:bumpy:L (generated, level L in 0..8) / gen:tube:S (S in 3..300)\n"
     "  --solver      back-end (default ipopt)\n"
     "  --init        initial map (default auto)\n"
     "  --repeats     runs per mesh (default 1); table times are medians\n"
@@ -78,14 +82,19 @@ struct Args {
   std::exit(1);
 }
 
-double parse_number(const std::string& opt, const std::string& s) {
+// A number or integer argument (experiment_common's strict parsers), or a usage error.
+double number_arg(const std::string& opt, const std::string& s, double lo, double hi) {
   try {
-    size_t pos = 0;
-    const double v = std::stod(s, &pos);
-    if (pos != s.size() || !std::isfinite(v)) throw std::invalid_argument(s);
-    return v;
-  } catch (const std::exception&) {
-    usage_error(opt + " expects a number, got '" + s + "'");
+    return parse_number_arg(opt, s, lo, hi);
+  } catch (const std::invalid_argument& e) {
+    usage_error(e.what());
+  }
+}
+long integer_arg(const std::string& opt, const std::string& s, long lo, long hi) {
+  try {
+    return parse_integer_arg(opt, s, lo, hi);
+  } catch (const std::invalid_argument& e) {
+    usage_error(e.what());
   }
 }
 
@@ -105,16 +114,11 @@ Args parse_args(int argc, char** argv) {
     } else if (arg == "--init") {
       a.init = value();
     } else if (arg == "--repeats") {
-      const double r = parse_number(arg, value());
-      if (r < 1 || r != std::floor(r)) usage_error("--repeats expects a positive integer");
-      a.repeats = static_cast<int>(r);
+      a.repeats = static_cast<int>(integer_arg(arg, value(), 1, 1000000));
     } else if (arg == "--max-iter") {
-      const double r = parse_number(arg, value());
-      if (r < 1 || r != std::floor(r)) usage_error("--max-iter expects a positive integer");
-      a.max_iter = static_cast<int>(r);
+      a.max_iter = static_cast<int>(integer_arg(arg, value(), 1, std::numeric_limits<int>::max()));
     } else if (arg == "--time-limit") {
-      a.time_limit = parse_number(arg, value());
-      if (a.time_limit < 0) usage_error("--time-limit must be >= 0");
+      a.time_limit = number_arg(arg, value(), 0, 1e9);
     } else if (arg == "--out") {
       a.out = value();
     } else if (arg == "--fit") {
@@ -278,6 +282,11 @@ nlohmann::json read_records(const std::string& path) {
     throw InputError(path + ": not JSON: " + e.what());
   }
   if (!j.is_array()) throw InputError(path + ": not a JSON array of run records");
+  try {
+    summarise(j);  // every field the table reads, with its type
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path + ": not a file of sm_time_param run records: " + e.what());
+  }
   return j;
 }
 
@@ -314,11 +323,13 @@ int main(int argc, char** argv) {
 
   nlohmann::json records = nlohmann::json::array();
   if (!a.out.empty()) {
-    const fs::path dir = fs::path(a.out).parent_path();
-    std::error_code ec;
-    if (!dir.empty()) fs::create_directories(dir, ec);
-    if (!dir.empty() && !fs::is_directory(dir)) {
-      std::cerr << "sm_time_param: " << a.out << ": cannot create directory " << dir.string() << "\n";
+    for (const std::string& m : a.meshes)
+      if (!is_generated_spec(m) && same_file(m, a.out))
+        usage_error("--out " + a.out + " is the input mesh " + m + "; refusing to overwrite it");
+    try {
+      check_output_file(a.out);
+    } catch (const std::exception& e) {
+      std::cerr << "sm_time_param: " << e.what() << "\n";
       return 4;
     }
     if (a.append && fs::exists(a.out)) {

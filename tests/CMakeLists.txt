@@ -55,4 +55,9 @@ if(SPHEREMORPH_BUILD_BENCHMARKS)
   sm_unit_test(test_experiment SOURCES test_experiment.cpp LIBS sm_mesh nlohmann_json::nlohmann_json)
   target_compile_definitions(test_experiment PRIVATE SM_EXPERIMENT="$<TARGET_FILE:sm_experiment>")
   add_dependencies(test_experiment sm_experiment)
+  # The timing and benchmark programs: refusals before any work, inputs never overwritten.
+  sm_unit_test(test_tools SOURCES test_tools.cpp LIBS nlohmann_json::nlohmann_json)
+  target_compile_definitions(test_tools PRIVATE SM_TIME_PARAM="$<TARGET_FILE:sm_time_param>"
+                             SM_BENCH_NEWTON="$<TARGET_FILE:bench_newton>" SM_BENCH_RENDER="$<TARGET_FILE:bench_render>")
+  add_dependencies(test_tools sm_time_param bench_newton bench_render)
 endif()

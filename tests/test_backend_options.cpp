@@ -58,6 +58,9 @@ TEST(BackendOptions, BadValuesNameBackendKeyAndRange) {
             std::string::npos);
   EXPECT_NE(message([] { BackendOptionReader("demo", {{"a", "2"}}).number("a", 0.5, 0.5, 1); }).find("in [0.5, 1]"),
             std::string::npos);
+  EXPECT_EQ(BackendOptionReader::interval(0, 1e9), "[0, 1e+09]");
+  EXPECT_EQ(BackendOptionReader::interval(std::nextafter(1.0, 2.0), 1e30), "(1, 1e+30]");
+  EXPECT_EQ(BackendOptionReader::interval(-1e-300, 0.99), "[-1e-300, 0.99]");
 }
 
 TEST(BackendOptions, AKeyGivenTwiceIsRefused) {

@@ -52,11 +52,14 @@ std::string BackendOptionReader::format(double v) {
 }
 
 namespace {
+// A number that the 6-digit format shows exactly (0, 1, 0.5, 1e-300; not a subnormal).
+bool prints_exactly(double v) {
+  return (v == 0 || std::isnormal(v)) && std::strtod(BackendOptionReader::format(v).c_str(), nullptr) == v;
+}
 // True when bound is the double next to a number that prints exactly ("above(0)", "below(1)"): the
 // interval is open there, and the message shows "(0" rather than "[4.94066e-324".
 bool open_at(double bound, double toward) {
-  const double inner = std::nextafter(bound, toward);
-  return std::isfinite(inner) && std::strtod(BackendOptionReader::format(inner).c_str(), nullptr) == inner;
+  return !prints_exactly(bound) && prints_exactly(std::nextafter(bound, toward));
 }
 }  // namespace
 
