@@ -223,8 +223,11 @@ int cmd_param(const ParamArgs& a) {
     if (!run.meets_eps())
       std::cerr << "the map's smallest det " << s.certificate.min_det << " is below the requested eps " << run.eps << " ("
                 << to_string(s.status) << ", " << s.native_status << ")";
-    else if (s.end_state == EndState::FinalIterate)
-      std::cerr << "solver did not converge (" << to_string(s.status) << ")";
+    else if (s.end_state == EndState::FinalIterate) {
+      std::cerr << "solver did not converge (" << to_string(s.status) << ", " << s.native_status << ")";
+      if (s.status == SolveStatus::IterationLimit)  // nlopt has no iterations, only evaluations
+        std::cerr << " at --max-iter " << a.max_iter << (s.backend == "nlopt" ? " (objective evaluations)" : "");
+    }
     else
       std::cerr << "solver ended (" << to_string(s.status) << ") at a point that is not a valid map";
     std::cerr << "; the certified-valid " << to_string(s.end_state) << " was written to " << a.output << "\n";
