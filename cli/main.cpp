@@ -33,10 +33,21 @@ double seconds_since(std::chrono::steady_clock::time_point t) {
 
 int cmd_info(const std::string& in, bool json) {
   ReadInfo ri;
-  TriMesh mesh = read_mesh(in, &ri);
+  TriMesh mesh;
+  try {
+    mesh = read_mesh(in, &ri);
+  } catch (const InputError& e) {
+    // --json answers every input with a record: one the reader refused has only its reason
+    if (json)
+      std::cout << nlohmann::json({{"input", in}, {"readable", false}, {"accepted", false}, {"problems", {e.what()}}})
+                       .dump(2, ' ', false, nlohmann::json::error_handler_t::replace)
+                << "\n";
+    throw;
+  }
   TopologyReport r = analyse_topology(mesh);
   if (json) {
     nlohmann::json j = {{"input", in},
+                        {"readable", true},
                         {"vertices", r.vertices},
                         {"edges", r.edges},
                         {"faces", r.faces},
@@ -49,6 +60,7 @@ int cmd_info(const std::string& in, bool json) {
                         {"duplicate_faces", r.duplicate_faces},
                         {"euler_characteristic", r.euler_characteristic},
                         {"genus", r.genus},
+                        {"orientable", r.orientable},
                         {"consistently_outward", r.outward},
                         {"polygons_triangulated", ri.polygons_triangulated},
                         {"accepted", r.accepted},
@@ -68,6 +80,7 @@ int cmd_info(const std::string& in, bool json) {
               << "  duplicate faces       " << r.duplicate_faces << "\n"
               << "  Euler characteristic  " << r.euler_characteristic << "\n"
               << "  genus                 " << (r.genus >= 0 ? std::to_string(r.genus) : std::string("n/a")) << "\n"
+              << "  orientable            " << (r.orientable ? "yes" : "no") << "\n"
               << "  polygons triangulated " << ri.polygons_triangulated << "\n";
     if (r.accepted)
       std::cout << "  orientation           "

@@ -1,5 +1,7 @@
 #include "shapes.hpp"
 
+#include "topology.hpp"
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -20,12 +22,6 @@ Vec3 row(const Points& V, int i) { return V.row(i).transpose(); }
 
 double det3(const Vec3& a, const Vec3& b, const Vec3& c) { return a.dot(b.cross(c)); }
 
-/// Six times the signed volume enclosed by the faces.
-double signed_volume6(const TriMesh& m) {
-  double s = 0;
-  for (int f = 0; f < m.num_faces(); ++f) s += det3(row(m.V, m.F(f, 0)), row(m.V, m.F(f, 1)), row(m.V, m.F(f, 2)));
-  return s;
-}
 
 /// Builds a TriMesh from vertex and face lists.
 TriMesh make_mesh(const std::vector<Vec3>& verts, const std::vector<std::array<int, 3>>& faces) {
@@ -214,7 +210,7 @@ TriMesh bent_tube(int segments, int sides, double length, double radius, double 
   TriMesh m = make_mesh(verts, faces);
   // The frame (t, n, b) is left- or right-handed depending on the sign of the bend; make the
   // orientation outward in either case (all faces share one consistent orientation).
-  if (signed_volume6(m) < 0) m.F.col(1).swap(m.F.col(2));
+  if (signed_volume(m) < 0) m.F.col(1).swap(m.F.col(2));
   return m;
 }
 

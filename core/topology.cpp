@@ -44,16 +44,63 @@ std::vector<EdgeUse> edge_uses(const Faces& F) {
 
 std::string edge_name(int a, int b) { return std::to_string(a) + "-" + std::to_string(b); }
 
+// Per face, whether to flip it so that every interior edge is traversed in opposite directions by
+// its two faces (breadth-first from one seed face per component). *conflict is set when no such
+// choice exists: the surface is not orientable (a Moebius strip, Klein bottle, projective plane).
+std::vector<signed char> orientation_flips(const Faces& F, bool* conflict) {
+  const int nf = static_cast<int>(F.rows());
+  const auto uses = edge_uses(F);
+  // Face adjacency across every edge with exactly two faces; "same" means both traverse the edge
+  // in the same direction (then one of them must be flipped).
+  std::vector<std::vector<std::pair<int, bool>>> adj(nf);
+  for (size_t i = 0; i + 1 < uses.size(); ++i)
+    if (uses[i].lo == uses[i + 1].lo && uses[i].hi == uses[i + 1].hi &&
+        (i + 2 >= uses.size() || uses[i + 2].lo != uses[i].lo || uses[i + 2].hi != uses[i].hi) &&
+        (i == 0 || uses[i - 1].lo != uses[i].lo || uses[i - 1].hi != uses[i].hi)) {
+      bool same = uses[i].forward == uses[i + 1].forward;
+      adj[uses[i].face].push_back({uses[i + 1].face, same});
+      adj[uses[i + 1].face].push_back({uses[i].face, same});
+    }
+  std::vector<signed char> flip(nf, -1);
+  bool bad = false;
+  for (int seed = 0; seed < nf; ++seed) {
+    if (flip[seed] >= 0) continue;
+    flip[seed] = 0;
+    std::queue<int> q;
+    q.push(seed);
+    while (!q.empty()) {
+      int f = q.front();
+      q.pop();
+      for (auto [g, same] : adj[f]) {
+        signed char want = static_cast<signed char>(flip[f] ^ (same ? 1 : 0));
+        if (flip[g] < 0) {
+          flip[g] = want;
+          q.push(g);
+        } else if (flip[g] != want) {
+          bad = true;
+        }
+      }
+    }
+  }
+  if (conflict) *conflict = bad;
+  return flip;
+}
+
+}  // namespace
+
 double signed_volume(const TriMesh& m) {
+  if (m.V.rows() == 0) return 0;
+  // About the bounding box's centre: a.(b x c) of coordinates far from the origin (a unit
+  // sphere offset by 1e10) cancels to rounding noise, and its sign would decide the orientation.
+  const Eigen::RowVector3d o = 0.5 * (m.V.colwise().minCoeff() + m.V.colwise().maxCoeff());
   double vol = 0;
   for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
-    Eigen::Vector3d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
+    const Eigen::Vector3d a = (m.V.row(m.F(f, 0)) - o).transpose(), b = (m.V.row(m.F(f, 1)) - o).transpose(),
+                          c = (m.V.row(m.F(f, 2)) - o).transpose();
     vol += a.dot(b.cross(c));
   }
   return vol / 6.0;
 }
-
-}  // namespace
 
 TopologyReport analyse_topology(const TriMesh& mesh) {
   TopologyReport r;
@@ -63,7 +110,14 @@ TopologyReport analyse_topology(const TriMesh& mesh) {
   r.faces = nf;
 
   std::string first_degenerate, first_duplicate;
-  std::unordered_set<unsigned long long> seen;
+  struct TripleHash {
+    size_t operator()(const std::array<int, 3>& t) const {
+      return std::hash<unsigned long long>()((static_cast<unsigned long long>(t[0]) * 0x9E3779B97F4A7C15ull) ^
+                                             (static_cast<unsigned long long>(t[1]) << 21) ^
+                                             (static_cast<unsigned long long>(t[2]) << 42));
+    }
+  };
+  std::unordered_set<std::array<int, 3>, TripleHash> seen;  // sorted vertex triples, compared exactly
   std::vector<char> used(n, 0);
   for (int f = 0; f < nf; ++f) {
     int a = mesh.F(f, 0), b = mesh.F(f, 1), c = mesh.F(f, 2);
@@ -74,8 +128,7 @@ TopologyReport analyse_topology(const TriMesh& mesh) {
     }
     std::array<int, 3> s{a, b, c};
     std::sort(s.begin(), s.end());
-    unsigned long long key = (static_cast<unsigned long long>(s[0]) * 2097152ull + s[1]) * 2097152ull + s[2];
-    if (!seen.insert(key).second && r.duplicate_faces++ == 0) first_duplicate = std::to_string(f);
+    if (!seen.insert(s).second && r.duplicate_faces++ == 0) first_duplicate = std::to_string(f);
   }
   std::string first_unused;
   for (int v = 0; v < n; ++v)
@@ -125,8 +178,8 @@ TopologyReport analyse_topology(const TriMesh& mesh) {
     }
   }
 
-  for (int v = 0; v < n; ++v)
-    if (comp.find(v) == v) r.components++;
+  for (int v = 0; v < n; ++v)  // unused vertices are reported as such, not as components
+    if (used[v] && comp.find(v) == v) r.components++;
   r.euler_characteristic = n - r.edges + nf;
 
   auto& P = r.problems;
@@ -140,9 +193,18 @@ TopologyReport analyse_topology(const TriMesh& mesh) {
   const bool closed_manifold = !r.degenerate_faces && !r.duplicate_faces && !r.boundary_edges &&
                                !r.nonmanifold_edges && !r.nonmanifold_vertices && r.components == 1;
   if (closed_manifold) {
-    r.genus = (2 - r.euler_characteristic) / 2;
-    if (r.euler_characteristic != 2)
-      P.push_back("genus " + std::to_string(r.genus) + " (Euler characteristic " + std::to_string(r.euler_characteristic) + "); only genus 0 can be mapped to the sphere");
+    bool non_orientable = false;
+    orientation_flips(mesh.F, &non_orientable);
+    r.orientable = !non_orientable;
+    if (non_orientable) {
+      P.push_back("not orientable (Euler characteristic " + std::to_string(r.euler_characteristic) +
+                  "): no consistent orientation of the faces exists, as on a Klein bottle or a projective plane; "
+                  "only an orientable genus-0 surface can be mapped to the sphere");
+    } else {
+      r.genus = (2 - r.euler_characteristic) / 2;
+      if (r.euler_characteristic != 2)
+        P.push_back("genus " + std::to_string(r.genus) + " (Euler characteristic " + std::to_string(r.euler_characteristic) + "); only genus 0 can be mapped to the sphere");
+    }
   }
   r.accepted = P.empty();
   if (r.accepted) r.outward = r.inconsistent_edges == 0 && signed_volume(mesh) >= 0;
@@ -152,34 +214,7 @@ TopologyReport analyse_topology(const TriMesh& mesh) {
 int orient_outward(TriMesh& mesh) {
   const int nf = mesh.num_faces();
   if (nf == 0) return 0;
-  const auto uses = edge_uses(mesh.F);
-  // Face adjacency across every edge with exactly two faces; "same" means both traverse the edge
-  // in the same direction (then one of them must be flipped).
-  std::vector<std::vector<std::pair<int, bool>>> adj(nf);
-  for (size_t i = 0; i + 1 < uses.size(); ++i)
-    if (uses[i].lo == uses[i + 1].lo && uses[i].hi == uses[i + 1].hi) {
-      bool same = uses[i].forward == uses[i + 1].forward;
-      adj[uses[i].face].push_back({uses[i + 1].face, same});
-      adj[uses[i + 1].face].push_back({uses[i].face, same});
-    }
-  std::vector<signed char> flip(nf, -1);
-  for (int seed = 0; seed < nf; ++seed) {
-    if (flip[seed] >= 0) continue;
-    flip[seed] = 0;
-    std::queue<int> q;
-    q.push(seed);
-    while (!q.empty()) {
-      int f = q.front();
-      q.pop();
-      for (auto [g, same] : adj[f]) {
-        signed char want = static_cast<signed char>(flip[f] ^ (same ? 1 : 0));
-        if (flip[g] < 0) {
-          flip[g] = want;
-          q.push(g);
-        }
-      }
-    }
-  }
+  std::vector<signed char> flip = orientation_flips(mesh.F, nullptr);
   int flipped = 0;
   for (int f = 0; f < nf; ++f)
     if (flip[f]) std::swap(mesh.F(f, 1), mesh.F(f, 2));

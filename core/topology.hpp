@@ -12,7 +12,7 @@ namespace sm {
 
 struct TopologyReport {
   int vertices = 0, edges = 0, faces = 0;
-  int components = 0;             ///< connected components of the face graph (+ unused vertices)
+  int components = 0;             ///< connected components of the faces (unused vertices not counted)
   int boundary_edges = 0;         ///< edges with one face
   int nonmanifold_edges = 0;      ///< edges with more than two faces
   int nonmanifold_vertices = 0;   ///< vertices whose faces form more than one fan
@@ -20,12 +20,17 @@ struct TopologyReport {
   int degenerate_faces = 0;       ///< faces that repeat a vertex index
   int duplicate_faces = 0;        ///< faces with the same vertex set as an earlier face
   int euler_characteristic = 0;   ///< V - E + F
-  int genus = -1;                 ///< (2 - chi) / 2 when closed, manifold and connected; else -1
+  int genus = -1;                 ///< (2 - chi) / 2 when closed, manifold, connected and orientable; else -1
+  bool orientable = true;         ///< false when closed and manifold but no consistent orientation exists
   int inconsistent_edges = 0;     ///< interior edges whose two faces disagree in orientation
   bool outward = true;            ///< signed volume >= 0 (after making orientation consistent)
   bool accepted = false;
   std::vector<std::string> problems;  ///< human-readable reasons it is not accepted
 };
+
+/// Signed volume enclosed by the faces (positive for outward orientation), computed about the
+/// bounding box's centre so that it keeps its sign for meshes far from the origin.
+double signed_volume(const TriMesh& mesh);
 
 /// Analyses the topology. Does not modify the mesh.
 TopologyReport analyse_topology(const TriMesh& mesh);

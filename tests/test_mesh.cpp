@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
@@ -136,6 +137,58 @@ TEST_F(MeshInput, GenusOneTorusRefused) {
       off += "3 " + std::to_string(id(i, j)) + " " + std::to_string(id(i + 1, j + 1)) + " " + std::to_string(id(i, j + 1)) + "\n";
     }
   expect_refused(write("torus.off", off), "genus 1");
+}
+
+TEST_F(MeshInput, NonOrientableSurfacesAreNamedSo) {
+  // The 6-vertex projective plane (half an icosahedron, antipodes identified): closed and
+  // manifold, Euler characteristic 1, no consistent orientation.
+  const std::string rp2 =
+      "OFF\n6 10 0\n1 0 0\n0 1 0\n0 0 1\n-1 0 0\n0 -1 0\n0 0 -1\n"
+      "3 0 1 2\n3 0 2 3\n3 0 3 4\n3 0 4 5\n3 0 5 1\n3 1 2 4\n3 2 3 5\n3 3 4 1\n3 4 5 2\n3 5 1 3\n";
+  const std::string path = write("rp2.off", rp2);
+  expect_refused(path, "not orientable (Euler characteristic 1)");
+  const TopologyReport r = analyse_topology(read_mesh(path));
+  EXPECT_FALSE(r.orientable);
+  EXPECT_EQ(r.boundary_edges + r.nonmanifold_edges + r.nonmanifold_vertices, 0);
+  EXPECT_EQ(r.genus, -1);  // not "genus 0", which (2 - 1) / 2 would say
+  for (const auto& m : r.problems) EXPECT_EQ(m.find("genus 0 ("), std::string::npos) << m;
+}
+
+TEST_F(MeshInput, OrientationIsDecidedFarFromTheOrigin) {
+  // A correctly oriented tetrahedron moved far away keeps its faces; reversed it is flipped.
+  for (double offset : {0.0, 1e6, 1e10, 1e12, 1e13, -1e11}) {
+    std::string off = "OFF\n4 4 0\n";
+    for (const char* v : {"0 0 0", "1 0 0", "0 1 0", "0 0 1"}) {
+      double x, y, z;
+      std::sscanf(v, "%lf %lf %lf", &x, &y, &z);
+      char line[128];
+      std::snprintf(line, sizeof line, "%.17g %.17g %.17g\n", x + offset, y + offset, z - offset);
+      off += line;
+    }
+    const auto good = load_and_check_mesh(write("far.off", off + "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n"));
+    EXPECT_EQ(good.reoriented_faces, 0) << "offset " << offset;
+    EXPECT_TRUE(good.topology.outward) << "offset " << offset;
+    EXPECT_GT(signed_volume(good.mesh), 0) << "offset " << offset;
+    const auto rev = load_and_check_mesh(write("far_in.off", off + "3 0 1 2\n3 0 3 1\n3 0 2 3\n3 1 3 2\n"));
+    EXPECT_EQ(rev.reoriented_faces, 4) << "offset " << offset;
+  }
+}
+
+TEST(Topology, UnusedVerticesAreNotComponentsAndLargeIndicesAreNotDuplicates) {
+  TriMesh t;
+  t.V.resize(5, 3);
+  t.V << 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 9, 9, 9;
+  t.F.resize(4, 3);
+  t.F << 0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3;
+  const TopologyReport r = analyse_topology(t);
+  EXPECT_EQ(r.unused_vertices, 1);
+  EXPECT_EQ(r.components, 1);
+  // faces {0, 1, 2^21 + 5} and {0, 2, 5} packed into one integer with 21 bits per index collide
+  TriMesh big;
+  big.V = Points::Zero((1 << 21) + 6, 3);
+  big.F.resize(2, 3);
+  big.F << 0, 1, (1 << 21) + 5, 0, 2, 5;
+  EXPECT_EQ(analyse_topology(big).duplicate_faces, 0);
 }
 
 TEST_F(MeshInput, QuadsAreTriangulated) {

@@ -13,7 +13,7 @@ namespace {
 
 using sm::TriMesh;
 
-double signed_volume(const TriMesh& m) {
+double volume_about_origin(const TriMesh& m) {  // an independent oracle
   double s = 0;
   for (int f = 0; f < m.num_faces(); ++f) {
     Eigen::Vector3d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
@@ -45,7 +45,7 @@ void expect_valid_genus0(const TriMesh& m, const std::string& what) {
   EXPECT_EQ(r.vertices, m.num_vertices());
   EXPECT_EQ(r.faces, m.num_faces());
   EXPECT_EQ(2 * r.edges, 3 * r.faces);
-  EXPECT_GT(signed_volume(m), 0);
+  EXPECT_GT(volume_about_origin(m), 0);
 
   // No geometrically degenerate faces: every face has a real area and no tiny angle.
   const Eigen::VectorXd area = sm::face_areas(m.V, m.F);
@@ -67,7 +67,7 @@ TEST(Shapes, Octahedron) {
   EXPECT_EQ(sm::mesh_edges(m.F).size(), 12u);
   for (int i = 0; i < 6; ++i) EXPECT_DOUBLE_EQ(m.V.row(i).norm(), 1.0);
   expect_valid_genus0(m, "octahedron");
-  EXPECT_NEAR(signed_volume(m), 4.0 / 3.0, 1e-14);
+  EXPECT_NEAR(volume_about_origin(m), 4.0 / 3.0, 1e-14);
 }
 
 TEST(Shapes, IcosphereCounts) {
@@ -120,8 +120,8 @@ TEST(Shapes, BentTubeCounts) {
     // Ring vertices at distance `radius` from the centre-line: the enclosed volume is about a
     // cylinder's (the polygonal rings and conical caps make it a little smaller).
     const double cyl = M_PI * p.radius * p.radius * p.length;
-    EXPECT_GT(signed_volume(m), 0.3 * cyl) << what;
-    EXPECT_LT(signed_volume(m), 1.3 * cyl) << what;
+    EXPECT_GT(volume_about_origin(m), 0.3 * cyl) << what;
+    EXPECT_LT(volume_about_origin(m), 1.3 * cyl) << what;
   }
 }
 
