@@ -339,86 +339,107 @@ InitResult multilevel_init(const TriMesh& mesh, const Points& target, const Mult
     r.time_s = seconds_since(t0);
     return r;
   };
-  if (n <= 2 * options.coarse_vertices) return fallback("the mesh has at most 2 x coarse_vertices, auto start used");
+  int first_target = options.coarse_vertices;
+  if (n <= 2 * options.coarse_vertices) {  // small: the auto start, unless it is unusable
+    InitResult a = fallback("the mesh has at most 2 x coarse_vertices, auto start used");
+    if (a.success && min_floating_point_det(mesh.F, a.X) > 0) return a;
+    first_target = std::max(4, n / 4);
+  }
 
-  DecimateOptions dopt;
-  dopt.target_vertices = options.coarse_vertices;
-  int relaxations = 0;
-  ProgressiveMesh pm(mesh, collapse_sequence(mesh, dopt, &relaxations));
-
+  // A coarse mesh of coarse_vertices, or, when its start is unusable or a vertex cannot be
+  // re-inserted (a long tube: every Tutte or conformal map crowds its far end below double
+  // precision, at 1000 vertices as at 5000), a coarser one: x 1/4 down to a few vertices, where any
+  // start is well conditioned and the level solves spread the map as it is refined.
   const bool debug = std::getenv("SM_MULTILEVEL_DEBUG") != nullptr;
   std::ostringstream msg;
-  msg << "multilevel: ";
   int iterations = 0;
   Points P = Points::Zero(n, 3);
-  Faces F;
-  std::vector<int> verts;
-  try {
-    // Coarsest level: auto start, solved to coarse_tolerance.
-    compact_level(pm, n, F, verts);
-    TriMesh coarse;
-    coarse.F = F;
-    coarse.V = gather(mesh.V, verts);
-    const Points coarse_target = gather(target, verts);
-    InitOptions io = options.coarse_init;
-    const InitResult ci = initial_map(coarse, coarse_target, InitMethod::Auto, io);
-    if (!ci.success) return fallback("the coarse mesh's start is not valid (" + ci.message + ")");
-    std::string status;
-    const double level_eps = options.eps_fraction * options.level_eps_factor;
-    const Points Xc = solve_level(*backend, F, coarse_target, ci.X, level_eps, options.coarse_tolerance,
-                                  options.coarse_max_iterations, iterations, status);
-    for (size_t i = 0; i < verts.size(); ++i) P.row(verts[i]) = Xc.row(static_cast<Eigen::Index>(i));
-    if (debug) print_level("coarse solved", F, Xc, coarse_target);
-    msg << verts.size() << " V (" << to_string(ci.method) << " start, " << options.backend << " " << status << ")";
-
-    // Finer levels.
-    int inserted = 0;
-    std::vector<char> touched(static_cast<size_t>(n), 0);
-    while (pm.steps_left() > 0) {
-      const int goal = std::min(n, static_cast<int>(std::ceil(pm.active_count() * options.level_ratio)));
-      std::fill(touched.begin(), touched.end(), 0);
-      while (pm.active_count() < goal && pm.steps_left() > 0) {
-        const Collapse c = pm.next();
-        const std::vector<int> faces = pm.undo();
-        const double pull = options.target_pull * pm.active_count() / (4 * M_PI);
-        if (!place_vertex(pm, c, faces, row(target, c.removed), pull, P))
-          throw std::runtime_error("vertex " + std::to_string(c.removed) + " could not be re-inserted validly");
-        touched[c.removed] = touched[c.kept] = 1;
-        ++inserted;
-      }
+  std::string failures;
+  bool refined = false;
+  for (int coarse_target = first_target; !refined; coarse_target = std::max(4, coarse_target / 4)) {
+    DecimateOptions dopt;
+    dopt.target_vertices = coarse_target;
+    int relaxations = 0;
+    ProgressiveMesh pm(mesh, collapse_sequence(mesh, dopt, &relaxations));
+    msg.str("");
+    msg << "multilevel: ";
+    iterations = 0;
+    Faces F;
+    std::vector<int> verts;
+    int coarse_size = 0;
+    try {
+      // Coarsest level: auto start, solved to coarse_tolerance.
       compact_level(pm, n, F, verts);
-      Points Xl = gather(P, verts);
-      std::vector<int> movable;
-      for (size_t i = 0; i < verts.size(); ++i)
-        if (touched[verts[i]]) movable.push_back(static_cast<int>(i));
-      const Points level_target = gather(target, verts);
-      if (debug) print_level("inserted", F, Xl, level_target);
-      const VertexFaces vf = vertex_faces(F, static_cast<int>(verts.size()));
-      centring_sweeps(F, vf, movable, options.centring_sweeps, level_target,
-                      options.target_pull * static_cast<double>(verts.size()) / (4 * M_PI), Xl);
-      if (debug) print_level("swept", F, Xl, level_target);
-      if (options.repair_sweeps > 0) {
-        const double bound = options.repair_factor * (pm.steps_left() > 0 ? level_eps : options.eps_fraction);
-        const int left = repair_thin_faces(F, vf, bound, options.repair_sweeps, level_target, Xl);
-        if (debug) {
-          std::fprintf(stderr, "multilevel: %d faces left below %.3g after the repair sweeps\n", left, bound);
-          print_level("repaired", F, Xl, level_target);
+      coarse_size = static_cast<int>(verts.size());
+      TriMesh coarse;
+      coarse.F = F;
+      coarse.V = gather(mesh.V, verts);
+      const Points coarse_target_points = gather(target, verts);
+      InitOptions io = options.coarse_init;
+      const InitResult ci = initial_map(coarse, coarse_target_points, InitMethod::Auto, io);
+      if (!ci.success) throw std::runtime_error("the coarse mesh's start is not valid (" + ci.message + ")");
+      std::string status;
+      const double level_eps = options.eps_fraction * options.level_eps_factor;
+      const Points Xc = solve_level(*backend, F, coarse_target_points, ci.X, level_eps, options.coarse_tolerance,
+                                    options.coarse_max_iterations, iterations, status);
+      for (size_t i = 0; i < verts.size(); ++i) P.row(verts[i]) = Xc.row(static_cast<Eigen::Index>(i));
+      if (debug) print_level("coarse solved", F, Xc, coarse_target_points);
+      msg << verts.size() << " V (" << to_string(ci.method) << " start, " << options.backend << " " << status << ")";
+
+      // Finer levels.
+      int inserted = 0;
+      std::vector<char> touched(static_cast<size_t>(n), 0);
+      while (pm.steps_left() > 0) {
+        const int goal = std::min(n, static_cast<int>(std::ceil(pm.active_count() * options.level_ratio)));
+        std::fill(touched.begin(), touched.end(), 0);
+        while (pm.active_count() < goal && pm.steps_left() > 0) {
+          const Collapse c = pm.next();
+          const std::vector<int> faces = pm.undo();
+          const double pull = options.target_pull * pm.active_count() / (4 * M_PI);
+          if (!place_vertex(pm, c, faces, row(target, c.removed), pull, P))
+            throw std::runtime_error("vertex " + std::to_string(c.removed) + " could not be re-inserted validly");
+          touched[c.removed] = touched[c.kept] = 1;
+          ++inserted;
         }
+        compact_level(pm, n, F, verts);
+        Points Xl = gather(P, verts);
+        std::vector<int> movable;
+        for (size_t i = 0; i < verts.size(); ++i)
+          if (touched[verts[i]]) movable.push_back(static_cast<int>(i));
+        const Points level_target = gather(target, verts);
+        if (debug) print_level("inserted", F, Xl, level_target);
+        const VertexFaces vf = vertex_faces(F, static_cast<int>(verts.size()));
+        centring_sweeps(F, vf, movable, options.centring_sweeps, level_target,
+                        options.target_pull * static_cast<double>(verts.size()) / (4 * M_PI), Xl);
+        if (debug) print_level("swept", F, Xl, level_target);
+        if (options.repair_sweeps > 0) {
+          const double bound = options.repair_factor * (pm.steps_left() > 0 ? level_eps : options.eps_fraction);
+          const int left = repair_thin_faces(F, vf, bound, options.repair_sweeps, level_target, Xl);
+          if (debug) {
+            std::fprintf(stderr, "multilevel: %d faces left below %.3g after the repair sweeps\n", left, bound);
+            print_level("repaired", F, Xl, level_target);
+          }
+        }
+        if (pm.steps_left() > 0) {  // the input mesh itself is left to the caller's back-end
+          Xl = solve_level(*backend, F, level_target, Xl, level_eps, options.level_tolerance,
+                           options.level_max_iterations, iterations, status);
+          if (debug) print_level("solved", F, Xl, level_target);
+        }
+        for (size_t i = 0; i < verts.size(); ++i) P.row(verts[i]) = Xl.row(static_cast<Eigen::Index>(i));
+        if (pm.steps_left() > 0) msg << " -> " << verts.size() << " V (" << status << ")";
       }
-      if (pm.steps_left() > 0) {  // the input mesh itself is left to the caller's back-end
-        Xl = solve_level(*backend, F, level_target, Xl, level_eps, options.level_tolerance,
-                         options.level_max_iterations, iterations, status);
-        if (debug) print_level("solved", F, Xl, level_target);
-      }
-      for (size_t i = 0; i < verts.size(); ++i) P.row(verts[i]) = Xl.row(static_cast<Eigen::Index>(i));
-      if (pm.steps_left() > 0) msg << " -> " << verts.size() << " V (" << status << ")";
+      msg << " -> " << n << " V (" << inserted << " vertices re-inserted";
+      if (relaxations > 0) msg << ", decimation guards relaxed " << relaxations << "x";
+      msg << ")";
+      refined = true;
+    } catch (const std::runtime_error& e) {
+      failures += (failures.empty() ? "" : "; ") + std::string("from ") + std::to_string(coarse_size) + " V: " + e.what();
+      if (debug) std::fprintf(stderr, "multilevel: from %d vertices: %s\n", coarse_size, e.what());
+      // no coarser mesh to try: the decimation stopped above the target, or the target is minimal
+      if (coarse_target <= 4 || coarse_size > coarse_target * 2) return fallback(failures);
     }
-    msg << " -> " << n << " V (" << inserted << " vertices re-inserted";
-    if (relaxations > 0) msg << ", decimation guards relaxed " << relaxations << "x";
-    msg << ")";
-  } catch (const std::runtime_error& e) {
-    return fallback(e.what());
   }
+  if (!failures.empty()) msg << " (coarser start after: " << failures << ")";
 
   InitResult res;
   res.method = InitMethod::Multilevel;

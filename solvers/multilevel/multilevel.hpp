@@ -17,7 +17,11 @@
 //  4. every level_ratio x more vertices the map is re-optimised by the level back-end for at most
 //     level_max_iterations steps; the finest level (the input mesh) is not solved here: that is
 //     the job of the back-end the caller chose, from this start.
-// Small meshes (at most 2 x coarse_vertices) get the auto start unchanged.
+// When the coarse mesh's start is not valid or a vertex cannot be re-inserted (a long coiled tube:
+// Tutte's and the Laplacian's maps crowd its far end below double precision, at 1000 vertices as
+// at 5000), the whole is tried again from a mesh decimated 4x further, down to a tetrahedron.
+// Small meshes (at most 2 x coarse_vertices) get the auto start unchanged when it is valid with
+// floating-point dets > 0; otherwise they are refined from a quarter of their size or less.
 // SM_MULTILEVEL_DEBUG=1 prints each level's min scaled det and objective (after insertion, after
 // the centring sweeps, after the level solve) to stderr.
 #include <string>
