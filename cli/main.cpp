@@ -125,7 +125,7 @@ class Progress {
 };
 
 struct ParamArgs {
-  std::string input, output, stats, init = "auto", solver = "ipopt", constraints = "per-face";
+  std::string input, output, stats, init = "auto", solver = "newton", constraints = "per-face";
   double eps = kDefaultEpsFraction, time_limit = 0, tol = 1e-6;
   int max_iter = 3000;
   int laplace_max_iter = InitOptions{}.laplace_max_iterations;

@@ -12,7 +12,7 @@ namespace sm {
 
 struct ParamRequest {
   InitMethod init = InitMethod::Auto;
-  std::string solver = "ipopt";
+  std::string solver = "newton";  // the fastest certified back-end; "ipopt" is the reference
   ConstraintMode constraints = ConstraintMode::PerFace;
   double eps_fraction = kDefaultEpsFraction;
   InitOptions init_options;

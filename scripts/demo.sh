@@ -2,8 +2,8 @@
 # Sets up, builds, and runs the main job on defaults the project obtains itself: real meshes from
 # Debian's libcgal-demo package (default: hand.off, 1197 vertices, and cow.off, 2904 vertices; any
 # two genus-0 meshes of that package can be named, e.g. `scripts/demo.sh bull triceratops`).
-#  1. The first mesh is mapped to the sphere with the defaults (--init auto --solver ipopt, the
-#     paper's solver) and its map is certified.
+#  1. The first mesh is mapped to the sphere with the defaults (--init auto --solver newton) and
+#     its map is certified.
 #  2. The two meshes are morphed (`spheremorph morph`, maps by the native newton back-end): merged
 #     meshes, glTF morph target, rendered frames and GIF. Output in out/.
 set -euo pipefail

@@ -61,7 +61,7 @@ TEST_F(Cli, ParamWritesCertifiedMapAndStats) {
   EXPECT_EQ(j["valid"], true);
   EXPECT_EQ(j["flipped_faces"], 0);
   EXPECT_EQ(j["constraints"].get<int>(), j["vertices"].get<int>() + j["faces"].get<int>());
-  EXPECT_EQ(j["solver"], "ipopt");
+  EXPECT_EQ(j["solver"], "newton");  // the default back-end
   ASSERT_TRUE(j["identity"].contains("revision"));
   EXPECT_STREQ(j["identity"]["revision"].get<std::string>().c_str(), sm::git_revision());  // stamped at build time
   EXPECT_FALSE(j["identity"]["revision"].get<std::string>().empty());
@@ -153,7 +153,7 @@ TEST_F(Cli, OutputThatIsTheInputIsRefused) {
 
 TEST_F(Cli, SolverOptionReachesTheBackEnd) {
   // A known option is used and recorded; an unknown one is a usage error with no output.
-  ASSERT_EQ(run("param " + p("bumpy.off") + " -o " + p("s.obj") + " --solver-option max_cpu_time=1000 --stats " +
+  ASSERT_EQ(run("param " + p("bumpy.off") + " -o " + p("s.obj") + " --solver ipopt --solver-option max_cpu_time=1000 --stats " +
                 p("s.json")), 0) << out_;
   std::ifstream in(p("s.json"));
   const nlohmann::json j = nlohmann::json::parse(in);

@@ -1,6 +1,6 @@
 // Regression over the real meshes in ../shared/data/meshes (CI and developer machines have it; a
 // fresh clone does not: then every test here is skipped with a message saying so). Every mesh is
-// mapped with the defaults (--init auto --solver ipopt) and with --init barycentric, and the
+// mapped with --init auto and the Ipopt reference back-end, and with --init barycentric, and the
 // result must be a certified-valid map. A wall-clock limit per solve (SM_REGRESSION_TIME_LIMIT,
 // seconds, default 10) keeps CI bounded; a solve stopped by it must still end on a certified map.
 #include <gtest/gtest.h>
