@@ -7,7 +7,8 @@
 // A declaration (experiments/tables/*.json) names the matrix
 //   meshes x constraint modes x solvers x inits x repeats
 // in that (deterministic) order. Fields (no others are accepted):
-//   name         the experiment; records go to DIR/<name>/ (DIR: --out, default <repo>/results/experiments)
+//   name         the experiment; records go to DIR/<name>/ (DIR: --out, default the source tree's
+//                results/experiments: SM_SOURCE_DIR, compiled in)
 //   description  free text
 //   data_dir     folder of the mesh files, relative to the repository root unless absolute
 //                (default ../shared/data/meshes)
@@ -29,12 +30,15 @@
 // run key (mesh, init, solver label, constraint mode, repeat), so sharded or repeated batches
 // write distinct files and merging is a union of folders. --shard I/N (0 <= I < N) runs the runs
 // whose matrix index is I modulo N. --list prints the shard's run keys and runs nothing.
-// --skip-existing leaves runs whose record file already exists (resuming an interrupted batch).
+// --skip-existing leaves runs whose record file already exists and is a record of the run
+// (resuming an interrupted batch); a file that is not (cut short, not JSON) is run again.
 // --check checks the declaration (below) and its meshes, and runs nothing.
 //
-// Before anything runs the whole declaration is checked (fields, solver names and options, init
-// and constraint names, that every mesh file exists and loads, that every level of detail is
-// reached); a bad declaration is refused with a message naming the file, and nothing is written.
+// Before anything runs the whole declaration is checked (one JSON object and nothing after it, no
+// key twice in an object, fields and their types, integers where integers are meant, the paper's
+// numbers as merge reads them, solver names and options, init and constraint names, that every
+// mesh file exists and loads, that every level of detail is reached); a bad declaration is refused
+// with a message naming the file and the field, and nothing is written.
 //
 // merge reads every *.json record under the given folders (a record seen twice, same experiment
 // and run key, is counted once) and writes one CSV row per run and a Markdown report: the runs,
@@ -43,18 +47,31 @@
 // iterations against |V| per (solver, init, constraints), over the runs that converged (the
 // others' times are censored and are listed). --plot draws time against |V| per solver (gnuplot;
 // filled: converged, open: stopped at a limit with a valid map; invalid ends are not drawn).
-// --constraints keeps only the records of that constraint mode.
+// --constraints keeps only the records of that constraint mode. A folder with no record, or no
+// record left by --constraints, is an error (exit 2), not an empty table. The outputs are checked
+// before anything is read (writable, distinct, none of them an input) and written only once all
+// is computed and gnuplot has drawn: each to a temporary name, all moved into place at the end, so
+// a failure leaves every existing output as it was. CSV fields are quoted per RFC 4180; gnuplot is
+// run without a shell, and every name in its script is a quoted gnuplot string.
 //
 // Exit codes: 0 done; 1 usage error; 2 bad declaration or records; 3 the data folder is missing;
 // 4 an output cannot be written.
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <set>
 #include <sstream>
@@ -85,13 +102,15 @@ const char* kUsage =
     "       sm_experiment merge DIR... --csv OUT.csv [--md OUT.md] [--fit] [--plot OUT.png] [--title T]\n"
     "                               [--constraints per-face|paper]\n"
     "  --shard I/N      run every N-th run of the matrix, starting at index I (0 <= I < N)\n"
-    "  --out DIR        records go to DIR/<name>/ (default <repo>/results/experiments)\n"
-    "  --time-limit S   per-run solver limit in seconds (overrides the declaration's time_limit_s)\n"
-    "  --skip-existing  leave runs whose record file exists\n"
+    "  --out DIR        records go to DIR/<name>/ (default: the source tree's results/experiments,\n"
+    "                   " SM_SOURCE_DIR "/results/experiments)\n"
+    "  --time-limit S   per-run solver limit in seconds, in [0, 1e9] (overrides the declaration's time_limit_s)\n"
+    "  --skip-existing  leave runs whose record file exists and is a record of the run\n"
     "  --list           print the shard's run keys; run nothing\n"
     "  --check          check the declaration and load every mesh; run nothing\n"
     "  merge: union of the records under DIR..., one CSV row per run, Markdown tables;\n"
-    "         --fit scaling exponents against |V|; --plot time vs |V| per solver (gnuplot PNG)\n";
+    "         --fit scaling exponents against |V|; --plot time vs |V| per solver (gnuplot PNG, with\n"
+    "         OUT.png.dat and OUT.png.gp beside it); --constraints keeps the records of that mode\n";
 
 [[noreturn]] void usage_error(const std::string& msg) {
   std::cerr << "sm_experiment: " << msg << "\n" << kUsage;
@@ -151,6 +170,138 @@ std::string safe_key(const std::string& s) {
   return k;
 }
 
+/// "a string", "an object", ... for messages (nlohmann's type_error names neither the field nor the file).
+std::string got(const json& v) {
+  if (v.is_string()) return "a string";
+  if (v.is_number()) return "a number";
+  if (v.is_boolean()) return "a boolean";
+  if (v.is_array()) return "an array";
+  if (v.is_object()) return "an object";
+  return "null";
+}
+
+/// A number as JSON wrote it (for a range message), anything else by its type.
+std::string got_value(const json& v) { return v.is_number() ? v.dump() : got(v); }
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  if (!in || !(s << in.rdbuf())) throw DeclarationError(path + ": cannot be read");
+  return s.str();
+}
+
+/// The whole text as one JSON value. Content after the value is an error (a stream read stops
+/// after the value and ignored the rest), and so is a key given twice in one object (nlohmann keeps
+/// the last silently, so a declaration naming a field twice would run with one of the two).
+/// Throws DeclarationError "PATH: not JSON: ..." or "PATH: key 'K' appears twice in one object".
+json parse_json_text(const std::string& text, const std::string& path) {
+  std::vector<std::set<std::string>> open;  // the keys seen so far of each object being parsed
+  std::string twice;
+  const json::parser_callback_t cb = [&](int, json::parse_event_t event, json& parsed) {
+    if (event == json::parse_event_t::object_start) {
+      open.emplace_back();
+    } else if (event == json::parse_event_t::object_end) {
+      if (!open.empty()) open.pop_back();
+    } else if (event == json::parse_event_t::key && !open.empty()) {
+      const std::string k = parsed.get<std::string>();
+      if (!open.back().insert(k).second && twice.empty()) twice = k;
+    }
+    return true;
+  };
+  json j;
+  try {
+    j = json::parse(text, cb);
+  } catch (const json::exception& e) {
+    throw DeclarationError(path + ": not JSON: " + e.what());
+  }
+  if (!twice.empty()) throw DeclarationError(path + ": key '" + twice + "' appears twice in one object");
+  return j;
+}
+
+// Typed fields of a declaration object: a wrong type or a value out of range is refused naming
+// the field, where it is (`where`: empty at the top level, else e.g. " of mesh bunny.obj") and the file.
+constexpr long long kIntMax = std::numeric_limits<int>::max();
+constexpr double kMaxSeconds = 1e9;  // finite: a solver's clock cannot hold inf (or 1e300 s)
+constexpr double kMaxRuns = 1e6;     // a matrix beyond this is a typo (and would not fit in memory)
+
+std::string fmt_count(double n) {
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(0) << n;
+  return s.str();
+}
+
+DeclarationError field_error(const std::string& path, const std::string& key, const std::string& where,
+                             const std::string& what) {
+  return DeclarationError(path + ": field '" + key + "'" + where + " must be " + what);
+}
+
+std::string string_field(const json& j, const std::string& key, const std::string& def, const std::string& where,
+                         const std::string& path) {
+  if (!j.contains(key)) return def;
+  const json& v = j.at(key);
+  if (!v.is_string()) throw field_error(path, key, where, "a string, got " + got(v));
+  return v.get<std::string>();
+}
+
+/// An int field in [lo, INT_MAX]. JSON's 5.0 or 1e3 is a float, not an integer: refused rather
+/// than truncated, as is a number beyond int (which a conversion would wrap).
+int integer_field(const json& j, const std::string& key, int def, int lo, const std::string& where,
+                  const std::string& path) {
+  if (!j.contains(key)) return def;
+  const json& v = j.at(key);
+  const std::string range = "an integer in [" + std::to_string(lo) + ", " + std::to_string(kIntMax) + "], got ";
+  const bool in_range =
+      v.is_number_unsigned()
+          ? v.get<unsigned long long>() <= static_cast<unsigned long long>(kIntMax) && v.get<long long>() >= lo
+          : v.is_number_integer() && v.get<long long>() >= lo && v.get<long long>() <= kIntMax;
+  if (!in_range) throw field_error(path, key, where, range + got_value(v));
+  return static_cast<int>(v.get<long long>());
+}
+
+double seconds_field(const json& j, const std::string& key, double def, const std::string& path) {
+  if (!j.contains(key)) return def;
+  const json& v = j.at(key);
+  if (!v.is_number() || !(v.get<double>() >= 0 && v.get<double>() <= kMaxSeconds))
+    throw field_error(path, key, "", "a number of seconds in [0, 1e9], got " + got_value(v));
+  return v.get<double>();
+}
+
+/// An entry of an array of names ("inits", "constraints").
+std::string string_entry(const json& v, const std::string& array, const std::string& path) {
+  if (!v.is_string()) throw DeclarationError(path + ": every entry of '" + array + "' must be a string, got " + got(v));
+  return v.get<std::string>();
+}
+
+/// The paper's numbers of a mesh, {INIT: {"iterations": I, "time_s": T, "V": .., "F": .., "C": ..}},
+/// checked as merge reads them later (numbers, under a known init), so that a typo is refused
+/// before the runs rather than after them.
+void check_paper(const json& paper, const std::string& mesh, const std::string& path) {
+  const std::string where = path + ": mesh " + mesh + ": 'paper'";
+  if (!paper.is_object())
+    throw DeclarationError(where + " must be an object {INIT: {\"iterations\": I, \"time_s\": T, ...}}, got " +
+                           got(paper));
+  const std::set<std::string> fields = {"iterations", "time_s", "V", "F", "C"};
+  for (const auto& kv : paper.items()) {
+    try {
+      parse_init_method(kv.key());
+    } catch (const std::invalid_argument& e) {
+      throw DeclarationError(where + ": " + e.what());
+    }
+    const json& nums = kv.value();
+    if (!nums.is_object())
+      throw DeclarationError(where + ": '" + kv.key() + "' must be an object of iterations, time_s, V, F, C, got " +
+                             got(nums));
+    for (const auto& f : nums.items()) {
+      if (!fields.count(f.key()))
+        throw DeclarationError(where + ": unknown field '" + f.key() + "' in '" + kv.key() +
+                               "' (expected iterations, time_s, V, F, C)");
+      if (!f.value().is_number() || !(f.value().get<double>() >= 0))
+        throw DeclarationError(where + ": '" + kv.key() + "." + f.key() + "' must be a number >= 0, got " +
+                               got_value(f.value()));
+    }
+  }
+}
+
 void check_fields(const json& j, const std::set<std::string>& allowed, const std::string& where,
                   const std::string& path) {
   for (const auto& kv : j.items())
@@ -178,15 +329,8 @@ ConstraintMode parse_constraints(const std::string& s) {
 }
 
 Declaration read_declaration(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw DeclarationError(path + ": cannot be read");
-  json j;
-  try {
-    in >> j;
-  } catch (const std::exception& e) {
-    throw DeclarationError(path + ": not JSON: " + e.what());
-  }
-  if (!j.is_object()) throw DeclarationError(path + ": expected a JSON object");
+  const json j = parse_json_text(read_text(path), path);
+  if (!j.is_object()) throw DeclarationError(path + ": expected a JSON object, got " + got(j));
   check_fields(j, {"name", "description", "data_dir", "meshes", "inits", "solvers", "constraints", "repeats",
                    "time_limit_s", "max_iterations"},
                "the declaration", path);
@@ -198,10 +342,11 @@ Declaration read_declaration(const std::string& path) {
   };
   auto fail = [&](const std::string& what) -> DeclarationError { return DeclarationError(path + ": " + what); };
   try {
-    d.name = need("name").get<std::string>();
+    need("name");
+    d.name = string_field(j, "name", "", "", path);
     if (d.name.empty() || safe_key(d.name) != d.name) throw fail("name must be non-empty and file-name safe");
-    d.description = j.value("description", "");
-    const std::string dd = j.value("data_dir", "../shared/data/meshes");
+    d.description = string_field(j, "description", "", "", path);
+    const std::string dd = string_field(j, "data_dir", "../shared/data/meshes", "", path);
     d.data_dir = fs::path(dd).is_absolute() ? fs::path(dd) : fs::path(SM_SOURCE_DIR) / dd;
 
     const json& meshes = need("meshes");
@@ -214,21 +359,16 @@ Declaration read_declaration(const std::string& path) {
       } else if (m.is_object()) {
         check_fields(m, {"file", "target_vertices", "name", "paper"}, "a mesh", path);
         if (!m.contains("file")) throw fail("a mesh object needs 'file'");
-        md.file = m.at("file").get<std::string>();
-        md.target_vertices = m.value("target_vertices", 0);
-        if (m.contains("target_vertices") && md.target_vertices < 4)
-          throw fail("mesh " + md.file + ": target_vertices must be an integer >= 4");
-        md.model = m.value("name", "");
+        md.file = string_field(m, "file", "", " of a mesh", path);
+        const std::string of = " of mesh " + md.file;
+        md.target_vertices = integer_field(m, "target_vertices", 0, 4, of, path);
+        md.model = string_field(m, "name", "", of, path);
         if (m.contains("paper")) {
           md.paper = m.at("paper");
-          if (!md.paper.is_object()) throw fail("mesh " + md.file + ": 'paper' must be an object {init: {...}}");
-          for (const auto& kv : md.paper.items()) {
-            parse_init_method(kv.key());
-            check_fields(kv.value(), {"iterations", "time_s", "V", "F", "C"}, "the paper's numbers of " + md.file, path);
-          }
+          check_paper(md.paper, md.file, path);
         }
       } else {
-        throw fail("a mesh must be a string or an object");
+        throw fail("a mesh must be a string or an object, got " + got(m));
       }
       if (md.file.empty()) throw fail("empty mesh name");
       const std::string stem = md.generated() ? md.file : fs::path(md.file).stem().string();
@@ -243,7 +383,7 @@ Declaration read_declaration(const std::string& path) {
     if (!inits.is_array() || inits.empty()) throw fail("'inits' must be a non-empty array");
     for (const json& i : inits) {
       try {
-        d.inits.push_back(parse_init_method(i.get<std::string>()));
+        d.inits.push_back(parse_init_method(string_entry(i, "inits", path)));
       } catch (const std::invalid_argument& e) {
         throw fail(std::string("inits: ") + e.what());
       }
@@ -259,20 +399,21 @@ Declaration read_declaration(const std::string& path) {
       } else if (s.is_object()) {
         check_fields(s, {"name", "label", "options"}, "a solver", path);
         if (!s.contains("name")) throw fail("a solver object needs 'name'");
-        sd.name = s.at("name").get<std::string>();
-        sd.label = s.value("label", "");
+        sd.name = string_field(s, "name", "", " of a solver", path);
+        sd.label = string_field(s, "label", "", " of solver " + sd.name, path);
         if (s.contains("options")) {
           if (!s.at("options").is_object()) throw fail("solver " + sd.name + ": 'options' must be an object");
           for (const auto& kv : s.at("options").items()) {
             try {
               sd.options.emplace_back(kv.key(), value_string(kv.value()));
             } catch (const std::exception&) {
-              throw fail("solver " + sd.name + ": option " + kv.key() + " must be a string or number");
+              throw fail("solver " + sd.name + ": option " + kv.key() + " must be a string or number, got " +
+                         got(kv.value()));
             }
           }
         }
       } else {
-        throw fail("a solver must be a string or an object");
+        throw fail("a solver must be a string or an object, got " + got(s));
       }
       if (sd.label.empty()) {
         sd.label = sd.name;
@@ -289,7 +430,7 @@ Declaration read_declaration(const std::string& path) {
       if (!c.is_array() || c.empty()) throw fail("'constraints' must be a non-empty array");
       for (const json& m : c) {
         try {
-          d.constraints.push_back(parse_constraints(m.get<std::string>()));
+          d.constraints.push_back(parse_constraints(string_entry(m, "constraints", path)));
         } catch (const std::invalid_argument& e) {
           throw fail(e.what());
         }
@@ -297,12 +438,14 @@ Declaration read_declaration(const std::string& path) {
     } else {
       d.constraints.push_back(ConstraintMode::PerFace);
     }
-    d.repeats = j.value("repeats", 1);
-    if (d.repeats < 1) throw fail("repeats must be >= 1");
-    d.time_limit_s = j.value("time_limit_s", 0.0);
-    if (!(d.time_limit_s >= 0)) throw fail("time_limit_s must be >= 0");
-    d.max_iterations = j.value("max_iterations", -1);
-    if (j.contains("max_iterations") && d.max_iterations < 1) throw fail("max_iterations must be >= 1");
+    d.repeats = integer_field(j, "repeats", 1, 1, "", path);
+    d.time_limit_s = seconds_field(j, "time_limit_s", 0.0, path);
+    d.max_iterations = integer_field(j, "max_iterations", -1, 1, "", path);
+    const double runs = static_cast<double>(d.meshes.size()) * d.constraints.size() * d.solvers.size() *
+                        d.inits.size() * d.repeats;
+    if (runs > kMaxRuns)
+      throw fail("the matrix has " + fmt_count(runs) + " runs (meshes x constraints x solvers x inits x repeats), "
+                 "more than " + fmt_count(kMaxRuns));
   } catch (const json::exception& e) {
     throw fail(std::string("a field has the wrong type: ") + e.what());
   }
@@ -417,6 +560,9 @@ std::string fmt(const char* format, double v) {
   return buf;
 }
 
+/// The file at path is a run record (merge can read it) of the run key. False, with why, if not.
+bool usable_record(const fs::path& path, const std::string& key, std::string& why);
+
 int run_declaration(int argc, char** argv) {
   std::string file, out = std::string(SM_SOURCE_DIR) + "/results/experiments";
   int shard_i = 0, shard_n = 1;
@@ -449,11 +595,10 @@ int run_declaration(int argc, char** argv) {
     } else if (arg == "--time-limit") {
       const std::string v = value();
       try {
-        size_t p = 0;
-        time_limit = std::stod(v, &p);
-        if (p != v.size() || !(time_limit >= 0)) throw std::invalid_argument(v);
-      } catch (const std::exception&) {
-        usage_error("--time-limit expects a number >= 0, got '" + v + "'");
+        time_limit = parse_number_arg("--time-limit", v, 0, kMaxSeconds);  // finite: not inf
+      } catch (const std::invalid_argument&) {
+        // Its own message: parse_number_arg's range shows a closed 0 as "(-4.94066e-324".
+        usage_error("--time-limit expects a number of seconds in [0, 1e9], got '" + v + "'");
       }
     } else if (arg == "--skip-existing") {
       skip_existing = true;
@@ -522,8 +667,15 @@ int run_declaration(int argc, char** argv) {
   for (const RunSpec& rs : mine) {
     const fs::path rec_path = dir / (rs.key + ".json");
     if (skip_existing && fs::exists(rec_path)) {
-      std::cerr << "sm_experiment: [" << rs.index << "] " << rs.key << ": record exists, skipped\n";
-      continue;
+      // Only a record of this run counts as done: a file cut short by a crash, or anything else
+      // under the name, would otherwise leave the run missing from every merge.
+      std::string why;
+      if (usable_record(rec_path, rs.key, why)) {
+        std::cerr << "sm_experiment: [" << rs.index << "] " << rs.key << ": record exists, skipped\n";
+        continue;
+      }
+      std::cerr << "sm_experiment: [" << rs.index << "] " << rs.key << ": " << rec_path.string()
+                << " is not a usable run record (" << why << "): run again\n";
     }
     const PreparedMesh& pm = meshes.at(rs.mesh);
     const MeshDecl& md = d.meshes[rs.mesh];
@@ -620,6 +772,62 @@ Row to_row(const json& r) {
 
 std::string num(double v, const char* f = "%.4g") { return std::isfinite(v) ? fmt(f, v) : ""; }
 
+bool usable_record(const fs::path& path, const std::string& key, std::string& why) {
+  try {
+    const json r = parse_json_text(read_text(path.string()), path.string());
+    to_row(r);
+    if (r.at("run_key") != key) {
+      why = "its run_key is " + r.at("run_key").dump();
+      return false;
+    }
+    return true;
+  } catch (const std::exception& e) {
+    why = e.what();
+    const std::string named = path.string() + ": ";  // the caller names the file
+    if (why.compare(0, named.size(), named) == 0) why.erase(0, named.size());
+    return false;
+  }
+}
+
+/// A CSV field (RFC 4180): quoted, inner quotes doubled, when it holds a comma, a quote or a line
+/// break (a model name "Fox, small" would otherwise be two fields and shift the row).
+std::string csv_field(const std::string& v) {
+  if (v.find_first_of(",\"\r\n") == std::string::npos) return v;
+  std::string q = "\"";
+  for (char c : v) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
+/// A gnuplot single-quoted string: a quote is doubled (backslashes are not escapes there), and a
+/// line break, which would end the command, becomes a space. Every name in the script that comes
+/// from the user or the records (paths, title, solver labels) goes through this.
+std::string gp_string(const std::string& v) {
+  std::string q = "'";
+  for (char c : v) q += c == '\'' ? std::string("''") : (c == '\n' || c == '\r') ? std::string(" ") : std::string(1, c);
+  return q + "'";
+}
+
+/// Runs gnuplot with args as its argv, without a shell (the paths are the user's: a shell would
+/// run what they contain), and waits for it. Throws IOError when it cannot be run or fails.
+void run_gnuplot(const std::vector<std::string>& args) {
+  std::vector<char*> argv;
+  argv.push_back(const_cast<char*>("gnuplot"));
+  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  if (const int err = posix_spawnp(&pid, "gnuplot", nullptr, nullptr, argv.data(), environ))
+    throw IOError(std::string("gnuplot cannot be run: ") + std::strerror(err) + " (is gnuplot installed?)");
+  int st = 0;
+  while (waitpid(pid, &st, 0) < 0)
+    if (errno != EINTR) throw IOError(std::string("waiting for gnuplot: ") + std::strerror(errno));
+  if (WIFEXITED(st) && WEXITSTATUS(st) == 127) throw IOError("gnuplot cannot be run (is gnuplot installed?)");
+  if (!WIFEXITED(st) || WEXITSTATUS(st) != 0)
+    throw IOError("gnuplot failed (" +
+                  (WIFEXITED(st) ? "exit status " + std::to_string(WEXITSTATUS(st))
+                                 : "signal " + std::to_string(WIFSIGNALED(st) ? WTERMSIG(st) : 0)) +
+                  ")");
+}
+
 
 /// Median-time row of a group of repeats.
 const Row* median_row(std::vector<const Row*> g) {
@@ -643,7 +851,10 @@ int merge(int argc, char** argv) {
       if (i + 1 >= argc) usage_error(arg + " expects a value");
       return argv[++i];
     };
-    if (arg == "--csv") csv = value();
+    if (arg == "-h" || arg == "--help") {
+      std::cout << kUsage;
+      return 0;
+    } else if (arg == "--csv") csv = value();
     else if (arg == "--md") md = value();
     else if (arg == "--plot") plot = value();
     else if (arg == "--title") title = value();
@@ -654,6 +865,42 @@ int merge(int argc, char** argv) {
   }
   if (dirs.empty()) usage_error("merge needs at least one DIR");
   if (csv.empty() && md.empty() && plot.empty()) usage_error("merge needs --csv, --md or --plot");
+  if (!only_mode.empty()) {
+    try {
+      parse_constraints(only_mode);
+    } catch (const std::invalid_argument& e) {
+      usage_error(std::string("--constraints: ") + e.what());
+    }
+  }
+
+  // Every output is checked before anything is read: two outputs naming one file, or an output
+  // that is an input, would overwrite what the run reads or writes, and a missing folder would
+  // only show after all the work. The plot's data and script go beside the PNG.
+  std::vector<std::pair<std::string, std::string>> outputs;  // (what, path)
+  if (!csv.empty()) outputs.emplace_back("--csv", csv);
+  if (!md.empty()) outputs.emplace_back("--md", md);
+  if (!plot.empty()) {
+    if (plot.find_first_of("\r\n") != std::string::npos)
+      usage_error("--plot: a path with a line break cannot be given to gnuplot");
+    outputs.emplace_back("--plot", plot);
+    outputs.emplace_back("--plot's data", plot + ".dat");
+    outputs.emplace_back("--plot's script", plot + ".gp");
+  }
+  for (size_t a = 0; a < outputs.size(); ++a) {
+    for (size_t b = a + 1; b < outputs.size(); ++b)
+      if (same_file(outputs[a].second, outputs[b].second))
+        usage_error(outputs[a].first + " " + outputs[a].second + " and " + outputs[b].first + " " +
+                    outputs[b].second + " are the same file");
+    for (const std::string& d : dirs)
+      if (same_file(outputs[a].second, d))
+        usage_error(outputs[a].first + " " + outputs[a].second + " is the input folder " + d);
+  }
+  try {
+    for (const auto& o : outputs) check_output_file(o.second);
+  } catch (const IOError& e) {
+    std::cerr << "sm_experiment: merge: " << e.what() << "\n";
+    return 4;
+  }
 
   std::vector<Row> rows;
   std::set<std::string> seen;
@@ -666,24 +913,38 @@ int merge(int argc, char** argv) {
     std::vector<fs::path> files;
     for (const auto& e : fs::recursive_directory_iterator(d))
       if (e.is_regular_file() && e.path().extension() == ".json") files.push_back(e.path());
+    if (files.empty()) {  // a mistyped folder would otherwise give an empty table and exit 0
+      std::cerr << "sm_experiment: merge: no run records in " << d << " (no *.json file under it)\n";
+      return 2;
+    }
     std::sort(files.begin(), files.end());
     for (const fs::path& p : files) {
-      std::ifstream in(p);
-      json r;
+      for (const auto& o : outputs)
+        if (same_file(o.second, p.string()))
+          usage_error(o.first + " " + o.second + " is one of the records read (" + p.string() + ")");
       try {
-        in >> r;
-        Row w = to_row(r);
+        Row w = to_row(parse_json_text(read_text(p.string()), p.string()));
         if (!only_mode.empty() && w.constraints != only_mode) continue;
         if (!seen.insert(w.experiment + "/" + w.run_key).second) {
           ++duplicates;
           continue;
         }
         rows.push_back(std::move(w));
+      } catch (const DeclarationError& e) {  // names the file already
+        std::cerr << "sm_experiment: merge: " << e.what() << "\n";
+        return 2;
       } catch (const std::exception& e) {
         std::cerr << "sm_experiment: merge: " << p.string() << ": not a run record: " << e.what() << "\n";
         return 2;
       }
     }
+  }
+  if (rows.empty()) {
+    std::cerr << "sm_experiment: merge: no run records" << (only_mode.empty() ? "" : " with constraints " + only_mode)
+              << " in";
+    for (const auto& d : dirs) std::cerr << " " << d;
+    std::cerr << "\n";
+    return 2;
   }
   std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) {
     return a.experiment != b.experiment ? a.experiment < b.experiment : a.run_index < b.run_index;
@@ -693,25 +954,34 @@ int merge(int argc, char** argv) {
   std::cerr << "\n";
 
   auto ratio = [](double a, double b) { return (std::isfinite(a) && std::isfinite(b) && b > 0) ? a / b : NAN; };
-  if (!csv.empty()) {
-    std::ostringstream o;
+  std::ostringstream csv_text;
+  {
+    std::ostringstream& o = csv_text;
     o << "model,init,solver,V,F,C,iterations,time_s,valid,constraints,status,end_state,objective,min_det,"
          "init_iterations,time_init_s,time_solve_s,paper_iterations,paper_time_s,iterations_ratio,time_ratio,"
          "repeat,load_average_before,experiment,mesh,run_key\n";
+    auto q = csv_field;
     for (const Row& r : rows)
-      o << r.model << "," << r.init << "," << r.solver << "," << r.V << "," << r.F << "," << r.C << ","
-        << r.iterations << "," << fmt("%.4f", r.time_s) << "," << (r.valid ? "yes" : "no") << "," << r.constraints
-        << "," << r.status << "," << r.end_state << "," << fmt("%.8g", r.objective) << "," << fmt("%.4g", r.min_det)
-        << "," << r.init_iterations << "," << fmt("%.4f", r.time_init_s) << "," << fmt("%.4f", r.time_solve_s) << ","
-        << num(r.paper_iterations, "%.0f") << "," << num(r.paper_time_s, "%.1f") << ","
-        << num(ratio(r.iterations, r.paper_iterations), "%.3f") << "," << num(ratio(r.time_s, r.paper_time_s), "%.4f")
-        << "," << r.repeat << "," << r.load << "," << r.experiment << "," << r.mesh << "," << r.run_key << "\n";
-    std::ofstream f(csv);
-    if (!(f << o.str())) {
-      std::cerr << "sm_experiment: merge: " << csv << ": cannot be written\n";
-      return 4;
-    }
+      o << q(r.model) << "," << q(r.init) << "," << q(r.solver) << "," << r.V << "," << r.F << "," << r.C << ","
+        << r.iterations << "," << fmt("%.4f", r.time_s) << "," << (r.valid ? "yes" : "no") << "," << q(r.constraints)
+        << "," << q(r.status) << "," << q(r.end_state) << "," << fmt("%.8g", r.objective) << ","
+        << fmt("%.4g", r.min_det) << "," << r.init_iterations << "," << fmt("%.4f", r.time_init_s) << ","
+        << fmt("%.4f", r.time_solve_s) << "," << num(r.paper_iterations, "%.0f") << "," << num(r.paper_time_s, "%.1f")
+        << "," << num(ratio(r.iterations, r.paper_iterations), "%.3f") << ","
+        << num(ratio(r.time_s, r.paper_time_s), "%.4f") << "," << r.repeat << "," << q(r.load) << ","
+        << q(r.experiment) << "," << q(r.mesh) << "," << q(r.run_key) << "\n";
   }
+
+  // From here on the names are Markdown table cells (and plot titles, where a solver label from
+  // sm_experiment never holds either): a '|' would split the cell, a line break end the row.
+  auto md_cell = [](std::string& v) {
+    std::string e;
+    for (char c : v)
+      e += c == '|' ? std::string("\\|") : (c == '\n' || c == '\r') ? std::string(" ") : std::string(1, c);
+    v = e;
+  };
+  for (Row& r : rows)
+    for (std::string* v : {&r.model, &r.init, &r.solver, &r.constraints, &r.status, &r.load}) md_cell(*v);
 
   // Groups of repeats: (model, init, solver, constraints) -> rows.
   using Cell = std::tuple<std::string, std::string, std::string, std::string>;
@@ -864,17 +1134,11 @@ int merge(int argc, char** argv) {
             << left << " |\n";
         }
   }
-  if (!md.empty()) {
-    std::ofstream f(md);
-    if (!(f << o.str())) {
-      std::cerr << "sm_experiment: merge: " << md << ": cannot be written\n";
-      return 4;
-    }
-  }
+  // The plot: data beside the PNG (one block per solver: converged, then stopped), and a script
+  // that draws it again on its own (`gnuplot OUT.png.gp`).
+  std::ostringstream dat_text, gp_text;
   if (!plot.empty()) {
-    // Data beside the PNG (one block per solver: converged, then stopped), then gnuplot.
-    const std::string dat = plot + ".dat", gp = plot + ".gp";
-    std::ofstream d(dat), g(gp);
+    std::ostringstream& d = dat_text;
     int block = 0;
     std::ostringstream plots;
     const char* colours[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"};
@@ -896,22 +1160,61 @@ int merge(int argc, char** argv) {
           ++block;
           continue;
         }
-        plots << (plots.tellp() > 0 ? ", " : "") << "'" << dat << "' index " << block << " using 1:2 with points pt "
-              << (conv ? 7 : 6) << " ps 1.2 lc rgb '" << colours[k % 8] << "' title '" << solvers[k]
-              << (conv ? "" : " (stopped at a limit; valid map)") << "'";
+        plots << (plots.tellp() > 0 ? ", " : "") << "sm_data index " << block << " using 1:2 with points pt "
+              << (conv ? 7 : 6) << " ps 1.2 lc rgb '" << colours[k % 8] << "' title "
+              << gp_string(solvers[k] + (conv ? "" : " (stopped at a limit; valid map)"));
         ++block;
       }
     }
-    g << "set terminal pngcairo size 1250,700 font ',11' noenhanced\nset output '" << plot << "'\nset logscale xy\n"
-      << "set xlabel '|V|'\nset ylabel 'time (init + solve) [s]'\nset key outside right top\nset grid\n"
-      << "set title '" << title << "'\nplot " << plots.str() << "\n";
-    d.close();
-    g.close();
-    const std::string cmd = "gnuplot '" + gp + "'";
-    if (std::system(cmd.c_str()) != 0) {
-      std::cerr << "sm_experiment: merge: gnuplot failed (" << cmd << ")\n";
-      return 4;
+    if (plots.tellp() <= 0) {  // gnuplot would fail on an empty plot command
+      std::cerr << "sm_experiment: merge: --plot " << plot << ": no run with a valid map and a time to draw\n";
+      return 2;
     }
+    // sm_output and sm_data are set on gnuplot's command line when merge draws (temporary names,
+    // moved into place after it succeeded); run alone, the script uses the files' own names.
+    gp_text << "set terminal pngcairo size 1250,700 font ',11' noenhanced\n"
+            << "if (!exists('sm_output')) sm_output = " << gp_string(plot) << "\n"
+            << "if (!exists('sm_data')) sm_data = " << gp_string(plot + ".dat") << "\n"
+            << "set output sm_output\nset logscale xy\n"
+            << "set xlabel '|V|'\nset ylabel 'time (init + solve) [s]'\nset key outside right top\nset grid\n"
+            << "set title " << gp_string(title) << "\nplot " << plots.str() << "\n";
+  }
+
+  // Everything is computed: now each output is written to a temporary name beside it and all are
+  // moved into place only once all are written and gnuplot has drawn, so that a failure leaves
+  // every existing output as it was and no partial file behind.
+  std::vector<std::pair<std::string, std::string>> staged;  // (temporary, final)
+  const std::string part = ".part" + std::to_string(::getpid());
+  auto stage = [&](const std::string& path, const std::string& text) {
+    staged.emplace_back(path + part, path);
+    write_text_file(path + part, text);
+  };
+  try {
+    if (!csv.empty()) stage(csv, csv_text.str());
+    if (!md.empty()) stage(md, o.str());
+    if (!plot.empty()) {
+      stage(plot + ".dat", dat_text.str());
+      stage(plot + ".gp", gp_text.str());
+      staged.emplace_back(plot + part, plot);
+      // Its own argv elements, no shell; the names as gnuplot strings.
+      run_gnuplot({"-e", "sm_output = " + gp_string(plot + part), "-e", "sm_data = " + gp_string(plot + ".dat" + part),
+                   plot + ".gp" + part});
+      std::error_code ec;
+      if (!fs::is_regular_file(plot + part, ec) || fs::file_size(plot + part, ec) == 0)
+        throw IOError(plot + ": gnuplot wrote no PNG");
+    }
+    for (const auto& [tmp, path] : staged) {
+      std::error_code ec;
+      fs::rename(tmp, path, ec);
+      if (ec) throw IOError(path + ": cannot be moved into place: " + ec.message());
+    }
+  } catch (const std::exception& e) {
+    for (const auto& st : staged) {
+      std::error_code ec;
+      fs::remove(st.first, ec);
+    }
+    std::cerr << "sm_experiment: merge: " << e.what() << "\n";
+    return 4;
   }
   return 0;
 }

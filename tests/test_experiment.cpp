@@ -92,6 +92,23 @@ class Runner : public sm::testing::ProgramTest {
  protected:
   Runner() : ProgramTest(SM_EXPERIMENT, "sm_test_experiment_") {}
   void write(const std::string& name, const std::string& text) { std::ofstream(p(name)) << text; }
+  /// Runs a declaration with --out p("records"); returns the records' folder.
+  std::string make_records(const std::string& name, const std::string& decl) {
+    write(name + ".json", decl);
+    EXPECT_EQ(run(p(name + ".json") + " --out " + p("records")), 0) << out_;
+    return p("records");
+  }
+  std::string read(const std::string& path) const {
+    std::ifstream in(path, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), {});
+  }
+  /// The files in the scratch directory whose name contains part.
+  std::vector<std::string> named(const std::string& part) const {
+    std::vector<std::string> v;
+    for (const auto& e : fs::directory_iterator(dir_))
+      if (e.path().filename().string().find(part) != std::string::npos) v.push_back(e.path().filename().string());
+    return v;
+  }
   std::vector<std::string> listed() const {  // "INDEX KEY" lines of --list
     std::vector<std::string> keys;
     std::istringstream in(out_);
@@ -100,6 +117,45 @@ class Runner : public sm::testing::ProgramTest {
     return keys;
   }
 };
+
+/// RFC 4180 records: quoted fields may hold commas, doubled quotes and line breaks.
+std::vector<std::vector<std::string>> parse_csv(const std::string& text) {
+  std::vector<std::vector<std::string>> rows;
+  std::vector<std::string> row;
+  std::string field;
+  bool quoted = false, any = false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (quoted) {
+      if (c == '"' && i + 1 < text.size() && text[i + 1] == '"') field += '"', ++i;
+      else if (c == '"') quoted = false;
+      else field += c;
+    } else if (c == '"') {
+      quoted = any = true;
+    } else if (c == ',') {
+      row.push_back(field), field.clear();
+    } else if (c == '\n') {
+      row.push_back(field), field.clear();
+      rows.push_back(row), row.clear();
+    } else {
+      field += c, any = true;
+    }
+  }
+  if (any && (!field.empty() || !row.empty())) row.push_back(field), rows.push_back(row);
+  return rows;
+}
+
+/// One fast run (the initial map only) per declaration.
+const char* kOne = R"({"name": "one", "meshes": ["gen:icosphere:1"], "inits": ["laplace"], "solvers": ["none"]})";
+
+/// Changes the working directory for a scope (a test that needs relative output names).
+struct InDirectory {
+  explicit InDirectory(const fs::path& d) : old(fs::current_path()) { fs::current_path(d); }
+  ~InDirectory() { fs::current_path(old); }
+  fs::path old;
+};
+
+bool have_gnuplot() { return std::system("gnuplot --version > /dev/null 2>&1") == 0; }
 
 const char* kTiny = R"({
   "name": "tiny",
@@ -146,30 +202,18 @@ TEST_F(Runner, RunsShardsAndMergesTheUnion) {
 
   // Merging the folder twice counts each record once.
   ASSERT_EQ(run("merge " + out + "/tiny " + out + " --csv " + p("t.csv") + " --md " + p("t.md") + " --fit"), 0) << out_;
-  std::ifstream csv(p("t.csv"));
-  std::string header, line;
-  ASSERT_TRUE(std::getline(csv, header));
-  std::vector<std::string> cols;
-  {
-    std::stringstream hs(header);
-    std::string c;
-    while (std::getline(hs, c, ',')) cols.push_back(c);
-  }
+  const auto table = parse_csv(read(p("t.csv")));
+  ASSERT_FALSE(table.empty());
+  const std::vector<std::string>& cols = table.front();
   for (const char* c : {"model", "init", "solver", "V", "F", "C", "iterations", "time_s", "valid"})
     EXPECT_NE(std::find(cols.begin(), cols.end(), c), cols.end()) << c;
-  int rows = 0;
   std::map<std::string, int> by_solver;
   const size_t solver_col = std::find(cols.begin(), cols.end(), "solver") - cols.begin();
-  while (std::getline(csv, line)) {
-    ++rows;
-    std::stringstream ls(line);
-    std::string c;
-    std::vector<std::string> cells;
-    while (std::getline(ls, c, ',')) cells.push_back(c);
-    EXPECT_GE(cells.size(), cols.size() - 1) << line;  // a trailing empty cell may be dropped
-    if (cells.size() > solver_col) by_solver[cells[solver_col]]++;
+  for (size_t k = 1; k < table.size(); ++k) {
+    EXPECT_EQ(table[k].size(), cols.size()) << "row " << k;
+    if (table[k].size() > solver_col) by_solver[table[k][solver_col]]++;
   }
-  EXPECT_EQ(rows, 8);
+  EXPECT_EQ(table.size(), 9u);  // header + 8 runs
   EXPECT_EQ(by_solver["none"], 4);
   EXPECT_EQ(by_solver["newton"], 4);
   std::ifstream md(p("t.md"));
@@ -206,20 +250,227 @@ TEST_F(Runner, RefusesBadDeclarationsWritingNothing) {
        R"({"name": "bad", "meshes": [{"file": "gen:icosphere:1", "target_vertices": 500}], "inits": ["laplace"], "solvers": ["none"]})",
        "target_vertices 500"},
       {"notjson.json", "{ nope", "not JSON"},
+      // The whole file is one object: nothing after it, no key twice in any object.
+      {"trailing.json", std::string(kOne) + " junk", "not JSON"},
+      {"trailing2.json", std::string(kOne) + " {}", "not JSON"},
+      {"twice.json", R"({"name": "a", "meshes": ["gen:icosphere:1"], "inits": ["laplace"], "solvers": ["none"], "name": "b"})",
+       "key 'name' appears twice"},
+      {"twice2.json",
+       R"({"name": "a", "meshes": [{"file": "gen:icosphere:1", "target_vertices": 40, "target_vertices": 30}], "inits": ["laplace"], "solvers": ["none"]})",
+       "key 'target_vertices' appears twice"},
+      // Integer fields: no fraction, no float spelling, within int (the message gives the range).
+      {"frac.json",
+       R"({"name": "a", "meshes": [{"file": "gen:icosphere:1", "target_vertices": 30.5}], "inits": ["laplace"], "solvers": ["none"]})",
+       "field 'target_vertices' of mesh gen:icosphere:1 must be an integer in [4, 2147483647], got 30.5"},
+      {"repeats.json", R"({"name": "a", "meshes": ["gen:icosphere:1"], "inits": ["laplace"], "solvers": ["none"], "repeats": 1.5})",
+       "field 'repeats' must be an integer in [1, 2147483647], got 1.5"},
+      {"repeats2.json", R"({"name": "a", "meshes": ["gen:icosphere:1"], "inits": ["laplace"], "solvers": ["none"], "repeats": 3000000000})",
+       "field 'repeats' must be an integer in [1, 2147483647], got 3000000000"},
+      {"repeats3.json", R"({"name": "a", "meshes": ["gen:icosphere:1"], "inits": ["laplace"], "solvers": ["none"], "repeats": 0})",
+       "field 'repeats' must be an integer in [1, 2147483647], got 0"},
+      {"iters.json", R"({"name": "a", "meshes": ["gen:icosphere:1"], "inits": ["laplace"], "solvers": ["none"], "max_iterations": 1e3})",
+       "field 'max_iterations' must be an integer in [1, 2147483647], got 1000.0"},
+      {"matrix.json", R"({"name": "a", "meshes": ["gen:icosphere:1"], "inits": ["laplace"], "solvers": ["none"], "repeats": 2000000})",
+       "more than 1000000"},
+      {"limit.json", R"({"name": "a", "meshes": ["gen:icosphere:1"], "inits": ["laplace"], "solvers": ["none"], "time_limit_s": "10"})",
+       "field 'time_limit_s' must be a number of seconds in [0, 1e9], got a string"},
+      // A wrong type names the field.
+      {"descr.json", R"({"name": "a", "description": 3, "meshes": ["gen:icosphere:1"], "inits": ["laplace"], "solvers": ["none"]})",
+       "field 'description' must be a string, got a number"},
+      {"modelname.json", R"({"name": "a", "meshes": [{"file": "gen:icosphere:1", "name": ["x"]}], "inits": ["laplace"], "solvers": ["none"]})",
+       "field 'name' of mesh gen:icosphere:1 must be a string, got an array"},
+      {"initentry.json", R"({"name": "a", "meshes": ["gen:icosphere:1"], "inits": [1], "solvers": ["none"]})",
+       "every entry of 'inits' must be a string, got a number"},
+      // The paper's numbers, checked as merge reads them.
+      {"paper1.json",
+       R"({"name": "a", "meshes": [{"file": "gen:icosphere:1", "paper": {"laplace": 3}}], "inits": ["laplace"], "solvers": ["none"]})",
+       "'paper': 'laplace' must be an object of iterations, time_s, V, F, C, got a number"},
+      {"paper2.json",
+       R"({"name": "a", "meshes": [{"file": "gen:icosphere:1", "paper": {"magic": {"iterations": 3}}}], "inits": ["laplace"], "solvers": ["none"]})",
+       "unknown initial map method 'magic'"},
+      {"paper3.json",
+       R"({"name": "a", "meshes": [{"file": "gen:icosphere:1", "paper": {"laplace": {"iterations": "36"}}}], "inits": ["laplace"], "solvers": ["none"]})",
+       "'laplace.iterations' must be a number >= 0, got a string"},
+      {"paper4.json",
+       R"({"name": "a", "meshes": [{"file": "gen:icosphere:1", "paper": {"laplace": {"time": 1}}}], "inits": ["laplace"], "solvers": ["none"]})",
+       "unknown field 'time' in 'laplace'"},
+      {"paper5.json",
+       R"({"name": "a", "meshes": [{"file": "gen:icosphere:1", "paper": [1]}], "inits": ["laplace"], "solvers": ["none"]})",
+       "'paper' must be an object"},
   };
   for (const Case& c : cases) {
     write(c.name, c.text);
-    EXPECT_EQ(run(p(c.name) + " --out " + out), 2) << c.name << ": " << out_;
-    EXPECT_NE(out_.find(p(c.name)), std::string::npos) << c.name << " not named: " << out_;
-    EXPECT_NE(out_.find(c.expect), std::string::npos) << c.name << ": " << out_;
-    EXPECT_FALSE(fs::exists(out)) << c.name << " wrote output";
+    for (const char* mode : {"", " --check"}) {
+      EXPECT_EQ(run(p(c.name) + " --out " + out + mode), 2) << c.name << mode << ": " << out_;
+      EXPECT_NE(out_.find(p(c.name)), std::string::npos) << c.name << " not named: " << out_;
+      EXPECT_NE(out_.find(c.expect), std::string::npos) << c.name << mode << ": " << out_;
+      EXPECT_EQ(out_.find("unknown field ''"), std::string::npos) << c.name << ": " << out_;
+      EXPECT_FALSE(fs::exists(out)) << c.name << " wrote output";
+    }
   }
+  // A declaration as the tables write it (the paper's numbers included) passes.
+  write("paperok.json", R"({"name": "a", "meshes": [{"file": "gen:icosphere:1", "paper": {"laplace": {"V": 42, "F": 80,
+    "C": 240, "iterations": 36, "time_s": 10.9}}}], "inits": ["laplace"], "solvers": ["none"]})");
+  EXPECT_EQ(run(p("paperok.json") + " --check"), 0) << out_;
+  // --time-limit is a finite number.
+  write("one.json", kOne);
+  for (const char* v : {"inf", "nan", "1e999", "-1", "0x10", "ten"}) {
+    EXPECT_EQ(run(p("one.json") + " --time-limit " + v + " --out " + out), 1) << v << ": " << out_;
+    EXPECT_NE(out_.find("--time-limit expects a number of seconds in [0, 1e9]"), std::string::npos) << v << ": " << out_;
+    EXPECT_NE(out_.find(std::string("got '") + v + "'"), std::string::npos) << v << ": " << out_;
+  }
+  EXPECT_FALSE(fs::exists(out));
   // A missing data folder (only when a file mesh is declared) is its own refusal.
   write("nodata.json", R"({"name": "bad", "data_dir": "/nonexistent/meshes", "meshes": ["x.obj"], "inits": ["laplace"],
     "solvers": ["none"]})");
   EXPECT_EQ(run(p("nodata.json") + " --out " + out), 3) << out_;
   EXPECT_NE(out_.find("/nonexistent/meshes"), std::string::npos) << out_;
   EXPECT_FALSE(fs::exists(out));
+}
+
+TEST_F(Runner, HelpAndDefaultOut) {
+  ASSERT_EQ(run("--help"), 0) << out_;
+  EXPECT_NE(out_.find("usage: sm_experiment"), std::string::npos) << out_;
+  EXPECT_NE(out_.find("default: the source tree's results/experiments"), std::string::npos) << out_;
+  ASSERT_EQ(run("merge --help"), 0) << out_;
+  EXPECT_NE(out_.find("sm_experiment merge DIR..."), std::string::npos) << out_;
+  EXPECT_EQ(run("merge"), 1) << out_;
+}
+
+TEST_F(Runner, SkipExistingRerunsARecordThatIsNot) {
+  const std::string recs = make_records("one", kOne);
+  const fs::path rec = fs::path(recs) / "one" / "gen-icosphere-1__laplace__none__per-face__r0.json";
+  ASSERT_TRUE(fs::exists(rec)) << out_;
+  const std::string good = read(rec.string());
+  // A record of the run: left as it is.
+  ASSERT_EQ(run(p("one.json") + " --out " + recs + " --skip-existing"), 0) << out_;
+  EXPECT_NE(out_.find("record exists, skipped"), std::string::npos) << out_;
+  EXPECT_EQ(read(rec.string()), good);
+  // Cut short, JSON that is no record, a record of another run: run again, and said so.
+  for (const std::string& bad : {good.substr(0, good.size() / 2), std::string("{}"), std::string("[1, 2]"),
+                                 std::string(good) + " junk"}) {
+    std::ofstream(rec) << bad;
+    ASSERT_EQ(run(p("one.json") + " --out " + recs + " --skip-existing"), 0) << out_;
+    EXPECT_NE(out_.find("is not a usable run record"), std::string::npos) << out_;
+    EXPECT_NE(out_.find("run again"), std::string::npos) << out_;
+    EXPECT_EQ(out_.find("skipped"), std::string::npos) << out_;
+    const nlohmann::json r = nlohmann::json::parse(read(rec.string()));
+    EXPECT_EQ(r.at("run_key"), "gen-icosphere-1__laplace__none__per-face__r0");
+  }
+  nlohmann::json other = nlohmann::json::parse(good);
+  other["run_key"] = "something-else";
+  std::ofstream(rec) << other.dump();
+  ASSERT_EQ(run(p("one.json") + " --out " + recs + " --skip-existing"), 0) << out_;
+  EXPECT_NE(out_.find("its run_key is \"something-else\""), std::string::npos) << out_;
+}
+
+TEST_F(Runner, MergeQuotesCsvFields) {
+  const std::string recs = make_records(
+      "fox", R"({"name": "fox", "meshes": [{"file": "gen:icosphere:1", "name": "Fox, \"small\" | x"}],
+        "inits": ["laplace", "tutte"], "solvers": ["none"]})");
+  ASSERT_EQ(run("merge " + recs + " --csv " + p("f.csv")), 0) << out_;
+  const std::string text = read(p("f.csv"));
+  EXPECT_NE(text.find("\"Fox, \"\"small\"\" | x\""), std::string::npos) << text;
+  const auto table = parse_csv(text);
+  ASSERT_EQ(table.size(), 3u) << text;
+  const size_t model = std::find(table[0].begin(), table[0].end(), "model") - table[0].begin();
+  ASSERT_LT(model, table[0].size());
+  for (size_t k = 1; k < table.size(); ++k) {
+    ASSERT_EQ(table[k].size(), table[0].size()) << text;
+    EXPECT_EQ(table[k][model], "Fox, \"small\" | x");
+  }
+  // In the Markdown tables the '|' is escaped, so the row keeps its cells.
+  ASSERT_EQ(run("merge " + recs + " --md " + p("f.md")), 0) << out_;
+  EXPECT_NE(read(p("f.md")).find("| Fox, \"small\" \\| x | laplace | none |"), std::string::npos) << read(p("f.md"));
+}
+
+TEST_F(Runner, MergeRefusesBadArgumentsAndOutputs) {
+  const std::string recs = make_records("one", kOne);
+  const std::string rec = recs + "/one/gen-icosphere-1__laplace__none__per-face__r0.json";
+  const std::string rec_text = read(rec);
+  // Unknown constraint mode, an empty folder, a folder of no records under the filter.
+  EXPECT_EQ(run("merge " + recs + " --csv " + p("a.csv") + " --constraints bogus"), 1) << out_;
+  EXPECT_NE(out_.find("bogus"), std::string::npos) << out_;
+  fs::create_directories(p("empty"));
+  EXPECT_EQ(run("merge " + p("empty") + " --csv " + p("a.csv")), 2) << out_;
+  EXPECT_NE(out_.find("no run records in " + p("empty")), std::string::npos) << out_;
+  EXPECT_EQ(run("merge " + recs + " --csv " + p("a.csv") + " --constraints paper"), 2) << out_;
+  EXPECT_NE(out_.find("no run records with constraints paper in " + recs), std::string::npos) << out_;
+  EXPECT_FALSE(fs::exists(p("a.csv")));
+
+  // Outputs: one file twice, an input record, an input folder: usage errors, nothing written.
+  std::ofstream(p("old.md")) << "old md";
+  EXPECT_EQ(run("merge " + recs + " --csv " + p("same") + " --md " + p("same")), 1) << out_;
+  EXPECT_NE(out_.find("are the same file"), std::string::npos) << out_;
+  EXPECT_EQ(run("merge " + recs + " --csv " + p("x.png.dat") + " --plot " + p("x.png")), 1) << out_;
+  EXPECT_NE(out_.find("are the same file"), std::string::npos) << out_;
+  EXPECT_EQ(run("merge " + recs + " --csv " + rec + " --md " + p("old.md")), 1) << out_;
+  EXPECT_NE(out_.find("is one of the records read"), std::string::npos) << out_;
+  EXPECT_EQ(run("merge " + recs + " --md " + p("old.md") + " --csv " + recs + "/one/../one/" +
+                fs::path(rec).filename().string()), 1) << out_;
+  EXPECT_EQ(run("merge " + recs + " --csv " + recs), 1) << out_;
+  EXPECT_NE(out_.find("is the input folder"), std::string::npos) << out_;
+  EXPECT_EQ(read(rec), rec_text);
+  EXPECT_EQ(read(p("old.md")), "old md");
+  EXPECT_FALSE(fs::exists(p("same")));
+
+  // An output that cannot be written is found before any work, and the others are left as they were.
+  EXPECT_EQ(run("merge " + recs + " --md " + p("old.md") + " --csv " + p("no/such/dir/a.csv")), 4) << out_;
+  EXPECT_NE(out_.find(p("no/such/dir/a.csv")), std::string::npos) << out_;
+  EXPECT_EQ(out_.find("run(s)"), std::string::npos) << "read records first: " << out_;
+  EXPECT_EQ(read(p("old.md")), "old md");
+  fs::create_directories(p("adir"));
+  EXPECT_EQ(run("merge " + recs + " --md " + p("old.md") + " --csv " + p("adir")), 4) << out_;
+  EXPECT_EQ(read(p("old.md")), "old md");
+
+  // gnuplot missing: the plot fails, and no output changes or is left half-written.
+  std::ofstream(p("old.csv")) << "old csv";
+  std::ofstream(p("old.png")) << "old png";
+  const std::string path = std::getenv("PATH") ? std::getenv("PATH") : "";
+  ::setenv("PATH", "/nonexistent", 1);
+  const int rc = run("merge " + recs + " --csv " + p("old.csv") + " --md " + p("old.md") + " --plot " + p("old.png"));
+  ::setenv("PATH", path.c_str(), 1);
+  EXPECT_EQ(rc, 4) << out_;
+  EXPECT_NE(out_.find("gnuplot"), std::string::npos) << out_;
+  EXPECT_EQ(read(p("old.csv")), "old csv");
+  EXPECT_EQ(read(p("old.md")), "old md");
+  EXPECT_EQ(read(p("old.png")), "old png");
+  EXPECT_FALSE(fs::exists(p("old.png.dat")));
+  EXPECT_FALSE(fs::exists(p("old.png.gp")));
+  EXPECT_TRUE(named(".part").empty()) << named(".part").front();
+  EXPECT_TRUE(named(".tmp").empty()) << named(".tmp").front();
+
+  // And the same run with gnuplot writes all of them.
+  if (!have_gnuplot()) GTEST_SKIP() << "SKIPPED LOUDLY: gnuplot is not installed, the plot is not checked";
+  ASSERT_EQ(run("merge " + recs + " --csv " + p("old.csv") + " --md " + p("old.md") + " --plot " + p("old.png")), 0)
+      << out_;
+  EXPECT_NE(read(p("old.csv")).find("model,init,solver"), std::string::npos);
+  EXPECT_NE(read(p("old.md")).find("## Runs"), std::string::npos);
+  EXPECT_EQ(read(p("old.png")).substr(1, 3), "PNG");
+  EXPECT_TRUE(fs::exists(p("old.png.dat")));
+  EXPECT_TRUE(fs::exists(p("old.png.gp")));
+  EXPECT_TRUE(named(".part").empty());
+}
+
+TEST_F(Runner, MergePlotRunsNoShellAndQuotesGnuplotStrings) {
+  if (!have_gnuplot()) GTEST_SKIP() << "SKIPPED LOUDLY: gnuplot is not installed, the plot is not checked";
+  const std::string recs = make_records("one", kOne);
+  InDirectory here(dir_);  // relative names, as a shell command would take them
+  const std::string png = "x'; touch INJECTED; echo '.png";
+  ASSERT_EQ(run("merge " + recs + " --plot \"" + png + "\" --title \"Bob's run\""), 0) << out_;
+  EXPECT_FALSE(fs::exists(p("INJECTED"))) << "the --plot path ran as a shell command";
+  ASSERT_TRUE(fs::exists(p(png))) << out_;
+  EXPECT_EQ(read(p(png)).substr(1, 3), "PNG");
+  const std::string gp = read(p(png + ".gp"));
+  EXPECT_NE(gp.find("set title 'Bob''s run'"), std::string::npos) << gp;
+  EXPECT_NE(gp.find("sm_output = 'x''; touch INJECTED; echo ''.png'"), std::string::npos) << gp;
+  EXPECT_TRUE(named(".part").empty());
+  // The script draws again on its own, to its own names.
+  fs::remove(p(png));
+  const std::string cmd = "gnuplot \"" + png + ".gp\" > /dev/null 2>&1";
+  EXPECT_EQ(std::system(cmd.c_str()), 0);
+  EXPECT_TRUE(fs::exists(p(png)));
+  EXPECT_FALSE(fs::exists(p("INJECTED")));
 }
 
 TEST(SharedDeclarations, CheckAgainstSharedMeshes) {
