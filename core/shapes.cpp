@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -136,6 +137,47 @@ void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument("sm::shapes: " + what);
 }
 
+/// A closed tube of `sides` vertices per ring around a centre line, capped by one apex per end (a
+/// cone of height `radius` along the end tangent), outward. frame(i, c, t, n, b) gives ring i's
+/// centre, unit tangent, unit normal and binormal; the ring is c + radius (cos a n + sin a b).
+TriMesh tube_along(int segments, int sides, double radius,
+                   const std::function<void(int, Vec3&, Vec3&, Vec3&, Vec3&)>& frame) {
+  std::vector<Vec3> verts;
+  verts.reserve(static_cast<size_t>(segments) * sides + 2);
+  Vec3 c, t, n, b;
+  for (int i = 0; i < segments; ++i) {
+    frame(i, c, t, n, b);
+    for (int j = 0; j < sides; ++j) {
+      const double a = 2 * M_PI * j / sides;
+      verts.push_back(c + radius * (std::cos(a) * n + std::sin(a) * b));
+    }
+  }
+  frame(0, c, t, n, b);
+  const int apex0 = static_cast<int>(verts.size());
+  verts.push_back(c - radius * t);
+  frame(segments - 1, c, t, n, b);
+  const int apex1 = static_cast<int>(verts.size());
+  verts.push_back(c + radius * t);
+
+  std::vector<std::array<int, 3>> faces;
+  faces.reserve(2 * static_cast<size_t>(segments) * sides);
+  auto at = [&](int i, int j) { return i * sides + (j % sides); };
+  for (int i = 0; i + 1 < segments; ++i)
+    for (int j = 0; j < sides; ++j) {
+      faces.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
+      faces.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+    }
+  for (int j = 0; j < sides; ++j) {
+    faces.push_back({apex0, at(0, j), at(0, j + 1)});
+    faces.push_back({apex1, at(segments - 1, j + 1), at(segments - 1, j)});
+  }
+  TriMesh m = make_mesh(verts, faces);
+  // The frame is left- or right-handed depending on the centre line (the sign of a bend); make the
+  // orientation outward in either case (all faces share one consistent orientation).
+  if (signed_volume(m) < 0) m.F.col(1).swap(m.F.col(2));
+  return m;
+}
+
 }  // namespace
 
 TriMesh octahedron() {
@@ -165,7 +207,9 @@ TriMesh bent_tube(int segments, int sides, double length, double radius, double 
 
   // Centre-line point, unit tangent and unit normal at arc parameter s in [0, length]. The arc
   // lies in the xz-plane and is symmetric about the z-axis; the binormal is always e_y.
-  auto frame = [&](double s, Vec3& c, Vec3& t, Vec3& n) {
+  auto frame = [&](int i, Vec3& c, Vec3& t, Vec3& n, Vec3& b) {
+    const double s = length * i / (segments - 1);
+    b = Vec3(0, 1, 0);
     if (straight) {
       c = Vec3(s - length / 2, 0, 0), t = Vec3(1, 0, 0), n = Vec3(0, 0, 1);
       return;
@@ -175,43 +219,25 @@ TriMesh bent_tube(int segments, int sides, double length, double radius, double 
     t = Vec3(std::cos(th), 0, std::sin(th));
     n = Vec3(-std::sin(th), 0, std::cos(th));
   };
-  const Vec3 b(0, 1, 0);
+  return tube_along(segments, sides, radius, frame);
+}
 
-  std::vector<Vec3> verts;
-  verts.reserve(static_cast<size_t>(segments) * sides + 2);
-  Vec3 c, t, n;
-  for (int i = 0; i < segments; ++i) {
-    frame(length * i / (segments - 1), c, t, n);
-    for (int j = 0; j < sides; ++j) {
-      const double a = 2 * M_PI * j / sides;
-      verts.push_back(c + radius * (std::cos(a) * n + std::sin(a) * b));
-    }
-  }
-  // Caps: one apex per end, a cone of height `radius` along the end tangent.
-  frame(0, c, t, n);
-  const int apex0 = static_cast<int>(verts.size());
-  verts.push_back(c - radius * t);
-  frame(length, c, t, n);
-  const int apex1 = static_cast<int>(verts.size());
-  verts.push_back(c + radius * t);
-
-  std::vector<std::array<int, 3>> faces;
-  faces.reserve(2 * static_cast<size_t>(segments) * sides);
-  auto at = [&](int i, int j) { return i * sides + (j % sides); };
-  for (int i = 0; i + 1 < segments; ++i)
-    for (int j = 0; j < sides; ++j) {
-      faces.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
-      faces.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
-    }
-  for (int j = 0; j < sides; ++j) {
-    faces.push_back({apex0, at(0, j), at(0, j + 1)});
-    faces.push_back({apex1, at(segments - 1, j + 1), at(segments - 1, j)});
-  }
-  TriMesh m = make_mesh(verts, faces);
-  // The frame (t, n, b) is left- or right-handed depending on the sign of the bend; make the
-  // orientation outward in either case (all faces share one consistent orientation).
-  if (signed_volume(m) < 0) m.F.col(1).swap(m.F.col(2));
-  return m;
+TriMesh coiled_tube(int rings, int sides, double turns, double radius) {
+  require(rings >= 2, "coiled_tube needs rings >= 2");
+  require(sides >= 3, "coiled_tube needs sides >= 3");
+  require(std::isfinite(turns) && turns > 0 && turns <= 100, "coiled_tube needs 0 < turns <= 100");
+  require(std::isfinite(radius) && radius > 0 && radius < 0.25, "coiled_tube needs 0 < radius < 0.25");
+  // Centre line: the planar spiral at distance 1 + u / (4 pi) from the z axis (u the angle), whose
+  // turns are 0.5 apart, so that tubes of radius < 0.25 do not touch; n radial, binormal e_z.
+  const double total = 2 * M_PI * turns;
+  auto frame = [&](int i, Vec3& c, Vec3& t, Vec3& n, Vec3& b) {
+    const double u = total * i / (rings - 1), d = 1.0 + 0.5 * u / (2 * M_PI);
+    b = Vec3(0, 0, 1);
+    n = Vec3(std::cos(u), std::sin(u), 0);
+    t = Vec3(-std::sin(u), std::cos(u), 0);
+    c = d * n;
+  };
+  return tube_along(rings, sides, radius, frame);
 }
 
 TriMesh spiky_star(int level, int spikes, double spike_length) {

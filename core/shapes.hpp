@@ -13,6 +13,11 @@ TriMesh icosphere(int level);
 /// length `length`), capped at both ends; `segments` rings of `sides` vertices. Not star-shaped for
 /// bend_angle > ~pi/2 or length >> radius.
 TriMesh bent_tube(int segments, int sides, double length, double radius, double bend_angle);
+/// A closed tube of radius `radius` (< 0.25) coiled `turns` times in the xy-plane around the z axis
+/// along a spiral whose turns are 0.5 apart (distance 1 + u / 4 pi at angle u), capped; `rings`
+/// rings of `sides` vertices. Eq. 7 folds it onto itself, and its Laplacian and Tutte maps crowd
+/// its far end below double precision (an input no start of a single level can map).
+TriMesh coiled_tube(int rings, int sides, double turns, double radius);
 /// A sphere with `spikes` long thin spikes (each spike's tip at distance `spike_length` from the
 /// centre), on an icosphere of the given subdivision level. Not star-shaped in the sense of eq. 7
 /// being a valid map once spikes are long and thin.

@@ -162,7 +162,20 @@ TEST(Multilevel, RefusesBadOptionsAndSizes) {
   EXPECT_EQ(parse_init_method("multilevel"), InitMethod::Multilevel);
 }
 
-}  // namespace
+// The auto start of m is unusable (not valid, or dets <= 0 in floating point), and compute_start
+// gives the multilevel start instead: certified, every det > 0 in floating point.
+InitResult expect_auto_falls_back_to_multilevel(const TriMesh& m, const Points& target) {
+  const InitResult plain = initial_map(m, target, InitMethod::Auto);
+  EXPECT_TRUE(!plain.success || min_floating_point_det(m.F, plain.X) <= 0)
+      << "this shape's auto start is expected to be unusable: " << plain.message;
+  const InitResult r = compute_start(m, target, InitMethod::Auto, InitOptions{}, kDefaultEpsFraction);
+  EXPECT_TRUE(r.success) << r.message;
+  EXPECT_EQ(r.method, InitMethod::Multilevel) << r.message;
+  EXPECT_TRUE(certify_sphere_map(m.F, r.X).valid);
+  EXPECT_GT(min_floating_point_det(m.F, r.X), 0);
+  return r;
+}
+
 // The auto start falls back to the multilevel start when laplace does not unfold and tutte's
 // rounded map of long thin limbs folds (twelve spikes of length 6 on a unit icosphere): without
 // it no back-end could start at all. (Its 1000-vertex coarse mesh still has a valid auto start;
@@ -170,14 +183,7 @@ TEST(Multilevel, RefusesBadOptionsAndSizes) {
 TEST(Multilevel, AutoStartFallsBackToMultilevelWhenTutteIsNotUsable) {
   const TriMesh m = shapes::spiky_star(3, 12, 6.0);  // 3126 V, twelve spikes of length 6
   const Points target = target_of(m);
-  const InitResult plain = initial_map(m, target, InitMethod::Auto);
-  ASSERT_TRUE(!plain.success || min_floating_point_det(m.F, plain.X) <= 0)
-      << "this shape's tutte start is expected to be unusable: " << plain.message;
-  const InitResult r = compute_start(m, target, InitMethod::Auto, InitOptions{}, kDefaultEpsFraction);
-  ASSERT_TRUE(r.success) << r.message;
-  EXPECT_EQ(r.method, InitMethod::Multilevel) << r.message;
-  EXPECT_TRUE(certify_sphere_map(m.F, r.X).valid);
-  EXPECT_GT(min_floating_point_det(m.F, r.X), 0);
+  const InitResult r = expect_auto_falls_back_to_multilevel(m, target);
   EXPECT_NE(r.message.find("multilevel start was used"), std::string::npos) << r.message;
   ASSERT_FALSE(r.attempts.empty());
   EXPECT_FALSE(r.attempts.front().method == InitMethod::Multilevel);
@@ -195,61 +201,22 @@ TEST(Multilevel, AutoStartFallsBackToMultilevelWhenTutteIsNotUsable) {
   EXPECT_EQ(compute_start(m, target, InitMethod::Tutte, InitOptions{}, kDefaultEpsFraction).method, InitMethod::Tutte);
 }
 
-namespace {
-
-// A tube coiled twice around the z axis (60 rings of 6, radius 0.1, capped), the shape a stress
-// test found: v^0 folds it onto itself, the Laplacian collapses and tutte's rounded map folds, on
-// the mesh and on its decimations down to 15 vertices. The multilevel start then refines from a
-// coarser mesh (a tetrahedron here): a certified map with every det > 0 in floating point.
-TriMesh coiled_tube(int rings, int sides, double turns, double r) {
-  std::vector<Eigen::Vector3d> V;
-  const double total = 2 * M_PI * turns;
-  for (int i = 0; i < rings; ++i) {
-    const double u = total * i / (rings - 1), R = 1.0 + 0.5 * u / (2 * M_PI);
-    for (int j = 0; j < sides; ++j) {
-      const double v = 2 * M_PI * j / sides;
-      V.emplace_back(R * std::cos(u) + r * std::cos(v) * std::cos(u), R * std::sin(u) + r * std::cos(v) * std::sin(u),
-                     r * std::sin(v));
-    }
-  }
-  const int s0 = static_cast<int>(V.size());
-  V.emplace_back(1.0, -r, 0.0);
-  const double R = 1.0 + 0.5 * turns;
-  V.emplace_back(R * std::cos(total) - r * std::sin(total), R * std::sin(total) + r * std::cos(total), 0.0);
-  std::vector<std::array<int, 3>> F;
-  auto id = [&](int i, int j) { return i * sides + j % sides; };
-  for (int i = 0; i + 1 < rings; ++i)
-    for (int j = 0; j < sides; ++j) {
-      F.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
-      F.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
-    }
-  for (int j = 0; j < sides; ++j) {
-    F.push_back({s0, id(0, j), id(0, j + 1)});
-    F.push_back({s0 + 1, id(rings - 1, j + 1), id(rings - 1, j)});
-  }
-  TriMesh m;
-  m.V.resize(static_cast<Eigen::Index>(V.size()), 3);
-  for (size_t i = 0; i < V.size(); ++i) m.V.row(static_cast<Eigen::Index>(i)) = V[i].transpose();
-  m.F.resize(static_cast<Eigen::Index>(F.size()), 3);
-  for (size_t f = 0; f < F.size(); ++f)
-    for (int k = 0; k < 3; ++k) m.F(static_cast<Eigen::Index>(f), k) = F[f][k];
-  orient_outward(m);
-  return m;
-}
-
+// A tube coiled twice (shapes::coiled_tube, the shape a stress test found): v^0 folds it onto
+// itself, the Laplacian collapses and tutte's rounded map folds, on the mesh and on its
+// 1000-vertex decimation. The multilevel start then refines from a coarser mesh: a certified map
+// with every det > 0 in floating point.
 TEST(Multilevel, ACoiledTubeGetsAStartFromACoarserMesh) {
-  const TriMesh m = coiled_tube(60, 6, 2, 0.1);
+  // 4802 V: the 1000-vertex coarse mesh has no usable start either, so the refinement starts again
+  // from a coarser one
+  const TriMesh big = shapes::coiled_tube(400, 12, 3, 0.1);
+  const InitResult rb = expect_auto_falls_back_to_multilevel(big, target_of(big));
+  EXPECT_NE(rb.message.find("coarser start after"), std::string::npos) << rb.message;
+  // 362 V (at most 2 x coarse_vertices): refined from a quarter of its size
+  const TriMesh m = shapes::coiled_tube(60, 6, 2, 0.1);
   ASSERT_TRUE(analyse_topology(m).accepted);
   const Points target = target_of(m);
-  const InitResult plain = initial_map(m, target, InitMethod::Auto);
-  ASSERT_TRUE(!plain.success || min_floating_point_det(m.F, plain.X) <= 0)
-      << "this shape's auto start is expected to be unusable: " << plain.message;
-  const InitResult r = compute_start(m, target, InitMethod::Auto, InitOptions{}, kDefaultEpsFraction);
-  ASSERT_TRUE(r.success) << r.message;
-  EXPECT_EQ(r.method, InitMethod::Multilevel) << r.message;
-  EXPECT_TRUE(certify_sphere_map(m.F, r.X).valid);
-  EXPECT_GT(min_floating_point_det(m.F, r.X), 0);
-  EXPECT_NE(r.message.find("coarser start after"), std::string::npos) << r.message;
+  const InitResult r = expect_auto_falls_back_to_multilevel(m, target);
+  EXPECT_NE(r.message.find("multilevel: 90 V"), std::string::npos) << r.message;
 
   SphereProblem problem(m.F, target, kDefaultEpsFraction);
   SolverOptions so;

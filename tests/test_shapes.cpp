@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <stdexcept>
+#include <tuple>
 
 #include "shapes.hpp"
 #include "topology.hpp"
@@ -132,6 +133,24 @@ TEST(Shapes, BentTubeRejectsBadParameters) {
   EXPECT_THROW(sm::shapes::bent_tube(4, 8, 1, 0, 0), std::invalid_argument);
   EXPECT_THROW(sm::shapes::bent_tube(4, 8, 1, 0.5, 3.0), std::invalid_argument);  // arc radius < tube radius
   EXPECT_THROW(sm::shapes::bent_tube(40, 8, 6, 0.5, 1.95 * M_PI), std::invalid_argument);  // ends touch
+}
+
+TEST(Shapes, CoiledTube) {
+  for (auto [rings, sides, turns] : {std::tuple{60, 6, 2.0}, std::tuple{400, 12, 3.0}, std::tuple{2, 3, 0.5}}) {
+    const TriMesh m = sm::shapes::coiled_tube(rings, sides, turns, 0.1);
+    const std::string what = "coiled_tube " + std::to_string(rings) + "x" + std::to_string(sides);
+    EXPECT_EQ(m.num_vertices(), rings * sides + 2) << what;
+    EXPECT_EQ(m.num_faces(), 2 * rings * sides) << what;
+    expect_valid_genus0(m, what);
+    // in the xy-plane: |z| <= radius, and the centre line between 1 and 1 + turns / 2 from the z axis
+    EXPECT_LE(m.V.col(2).cwiseAbs().maxCoeff(), 0.1 + 1e-12) << what;
+    const double r_max = m.V.leftCols(2).rowwise().norm().maxCoeff();
+    EXPECT_LE(r_max, 1 + turns / 2 + 0.1 + 1e-12) << what;
+  }
+  EXPECT_THROW(sm::shapes::coiled_tube(1, 6, 2, 0.1), std::invalid_argument);
+  EXPECT_THROW(sm::shapes::coiled_tube(60, 2, 2, 0.1), std::invalid_argument);
+  EXPECT_THROW(sm::shapes::coiled_tube(60, 6, 0, 0.1), std::invalid_argument);
+  EXPECT_THROW(sm::shapes::coiled_tube(60, 6, 2, 0.25), std::invalid_argument);  // turns 0.5 apart would touch
 }
 
 TEST(Shapes, SpikyStar) {
