@@ -190,8 +190,10 @@ TopologyReport analyse_topology(const TriMesh& mesh) {
   if (r.nonmanifold_edges) P.push_back(std::to_string(r.nonmanifold_edges) + " non-manifold edge(s) with more than two faces (first: edge " + first_nonmanifold + ")");
   if (r.nonmanifold_vertices) P.push_back(std::to_string(r.nonmanifold_vertices) + " non-manifold vertex(es) whose faces form several fans (first: vertex " + first_nm_vertex + ")");
   if (r.components != 1) P.push_back(std::to_string(r.components) + " connected components (exactly one is needed)");
+  // (unused vertices would shift V - E + F: no genus is claimed for such a mesh)
   const bool closed_manifold = !r.degenerate_faces && !r.duplicate_faces && !r.boundary_edges &&
-                               !r.nonmanifold_edges && !r.nonmanifold_vertices && r.components == 1;
+                               !r.nonmanifold_edges && !r.nonmanifold_vertices && r.components == 1 &&
+                               !r.unused_vertices;
   if (closed_manifold) {
     bool non_orientable = false;
     orientation_flips(mesh.F, &non_orientable);

@@ -183,6 +183,9 @@ TEST(Topology, UnusedVerticesAreNotComponentsAndLargeIndicesAreNotDuplicates) {
   const TopologyReport r = analyse_topology(t);
   EXPECT_EQ(r.unused_vertices, 1);
   EXPECT_EQ(r.components, 1);
+  ASSERT_EQ(r.problems.size(), 1u);  // only the unused vertex: no genus from a shifted V - E + F
+  EXPECT_NE(r.problems[0].find("used by no face"), std::string::npos) << r.problems[0];
+  EXPECT_EQ(r.genus, -1);
   // faces {0, 1, 2^21 + 5} and {0, 2, 5} packed into one integer with 21 bits per index collide
   TriMesh big;
   big.V = Points::Zero((1 << 21) + 6, 3);
