@@ -240,8 +240,12 @@ int cmd_param(const ParamArgs& a) {
                 << ")";
     else if (s.end_state == EndState::FinalIterate) {
       std::cerr << "solver did not converge (" << to_string(s.status) << ", " << s.native_status << ")";
-      if (s.status == SolveStatus::IterationLimit)  // nlopt has no iterations, only evaluations
-        std::cerr << " at --max-iter " << a.max_iter << (s.backend == "nlopt" ? " (objective evaluations)" : "");
+      if (s.status == SolveStatus::IterationLimit) {  // the limit in effect: a back-end option may replace --max-iter
+        std::string limit = "--max-iter " + std::to_string(a.max_iter);
+        for (const auto& [k, v] : s.options_used)
+          if (k == "max_iter" || k == "max_evaluations") limit = k + "=" + v;
+        std::cerr << " at " << limit << (s.backend == "nlopt" ? " (objective evaluations)" : "");
+      }
     }
     else
       std::cerr << "solver ended (" << to_string(s.status) << ") at a point that is not a valid map";

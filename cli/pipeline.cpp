@@ -200,6 +200,7 @@ void write_text_file(const std::string& path, const std::string& text) {
   {
     std::ofstream out(tmp);
     if (out) out << text;
+    if (out) out.close();  // the last buffer is written here: a full disk shows now, not after the rename
     if (!out) {
       out.close();
       fs::remove(tmp, ec);

@@ -194,19 +194,20 @@ TopologyReport analyse_topology(const TriMesh& mesh) {
   const bool closed_manifold = !r.degenerate_faces && !r.duplicate_faces && !r.boundary_edges &&
                                !r.nonmanifold_edges && !r.nonmanifold_vertices && r.components == 1 &&
                                !r.unused_vertices;
-  if (closed_manifold) {
+  // Orientability is a question for every closed manifold component (unused vertices or several
+  // components do not change it).
+  if (!r.degenerate_faces && !r.duplicate_faces && !r.boundary_edges && !r.nonmanifold_edges && !r.nonmanifold_vertices) {
     bool non_orientable = false;
     orientation_flips(mesh.F, &non_orientable);
     r.orientable = !non_orientable;
-    if (non_orientable) {
-      P.push_back("not orientable (Euler characteristic " + std::to_string(r.euler_characteristic) +
-                  "): no consistent orientation of the faces exists, as on a Klein bottle or a projective plane; "
-                  "only an orientable genus-0 surface can be mapped to the sphere");
-    } else {
-      r.genus = (2 - r.euler_characteristic) / 2;
-      if (r.euler_characteristic != 2)
-        P.push_back("genus " + std::to_string(r.genus) + " (Euler characteristic " + std::to_string(r.euler_characteristic) + "); only genus 0 can be mapped to the sphere");
-    }
+    if (non_orientable)
+      P.push_back("not orientable: no consistent orientation of the faces exists, as on a Klein bottle or a projective "
+                  "plane; only an orientable genus-0 surface can be mapped to the sphere");
+  }
+  if (closed_manifold && r.orientable) {
+    r.genus = (2 - r.euler_characteristic) / 2;
+    if (r.euler_characteristic != 2)
+      P.push_back("genus " + std::to_string(r.genus) + " (Euler characteristic " + std::to_string(r.euler_characteristic) + "); only genus 0 can be mapped to the sphere");
   }
   r.accepted = P.empty();
   if (r.accepted) r.outward = r.inconsistent_edges == 0 && signed_volume(mesh) >= 0;

@@ -21,7 +21,7 @@ struct TopologyReport {
   int duplicate_faces = 0;        ///< faces with the same vertex set as an earlier face
   int euler_characteristic = 0;   ///< V - E + F
   int genus = -1;                 ///< (2 - chi) / 2 when closed, manifold, connected, orientable, no unused vertex; else -1
-  bool orientable = true;         ///< false when closed and manifold but no consistent orientation exists
+  bool orientable = true;         ///< false when closed and manifold (per component) but no consistent orientation exists
   int inconsistent_edges = 0;     ///< interior edges whose two faces disagree in orientation
   bool outward = true;            ///< signed volume >= 0 (after making orientation consistent)
   bool accepted = false;

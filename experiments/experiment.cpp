@@ -596,9 +596,8 @@ int run_declaration(int argc, char** argv) {
       const std::string v = value();
       try {
         time_limit = parse_number_arg("--time-limit", v, 0, kMaxSeconds);  // finite: not inf
-      } catch (const std::invalid_argument&) {
-        // Its own message: parse_number_arg's range shows a closed 0 as "(-4.94066e-324".
-        usage_error("--time-limit expects a number of seconds in [0, 1e9], got '" + v + "'");
+      } catch (const std::invalid_argument& e) {
+        usage_error(e.what());
       }
     } else if (arg == "--skip-existing") {
       skip_existing = true;
@@ -1197,8 +1196,10 @@ int merge(int argc, char** argv) {
       stage(plot + ".gp", gp_text.str());
       staged.emplace_back(plot + part, plot);
       // Its own argv elements, no shell; the names as gnuplot strings.
+      // (a relative script name starting with '-' would be read as an option: "./" in front)
+      const std::string script = plot + ".gp" + part;
       run_gnuplot({"-e", "sm_output = " + gp_string(plot + part), "-e", "sm_data = " + gp_string(plot + ".dat" + part),
-                   plot + ".gp" + part});
+                   fs::path(script).is_absolute() ? script : "./" + script});
       std::error_code ec;
       if (!fs::is_regular_file(plot + part, ec) || fs::file_size(plot + part, ec) == 0)
         throw IOError(plot + ": gnuplot wrote no PNG");

@@ -15,15 +15,7 @@ bool is_generated_spec(const std::string& spec) { return spec.rfind("gen:", 0) =
 
 double parse_number_arg(const std::string& flag, const std::string& value, double lo, double hi) {
   double v = 0;
-  bool ok = is_decimal_number(value);
-  if (ok) {
-    try {
-      v = std::stod(value);
-    } catch (const std::exception&) {  // beyond double's range
-      ok = false;
-    }
-  }
-  if (!ok || !std::isfinite(v) || v < lo || v > hi)
+  if (!parse_decimal(value, &v) || v < lo || v > hi)
     throw std::invalid_argument(flag + " expects a number in " + BackendOptionReader::interval(lo, hi) + ", got '" +
                                 value + "'");
   return v;

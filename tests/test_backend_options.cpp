@@ -49,7 +49,7 @@ TEST(BackendOptions, BadValuesNameBackendKeyAndRange) {
     EXPECT_NE(message([v] { BackendOptionReader("demo", {{"a", v}}).number("a", 1, 0, 1e300); }).find("not a number"),
               std::string::npos)
         << "'" << v << "'";
-  for (const char* v : {"1", "+1", "-0", "1.", ".5", "1e3", "1E+3", "2.5e-3"})
+  for (const char* v : {"1", "+1", "-0", "1.", ".5", "1e3", "1E+3", "2.5e-3", "1e-320"})
     EXPECT_NO_THROW(BackendOptionReader("demo", {{"a", v}}).number("a", 1, -10, 1e300)) << v;
   // an open end of the range is shown open, not as the double next to it
   const double tiny = std::nextafter(0.0, 1.0), below_one = std::nextafter(1.0, 0.0);

@@ -316,7 +316,7 @@ TEST_F(Runner, RefusesBadDeclarationsWritingNothing) {
   write("one.json", kOne);
   for (const char* v : {"inf", "nan", "1e999", "-1", "0x10", "ten"}) {
     EXPECT_EQ(run(p("one.json") + " --time-limit " + v + " --out " + out), 1) << v << ": " << out_;
-    EXPECT_NE(out_.find("--time-limit expects a number of seconds in [0, 1e9]"), std::string::npos) << v << ": " << out_;
+    EXPECT_NE(out_.find("--time-limit expects a number in [0, 1e+09]"), std::string::npos) << v << ": " << out_;
     EXPECT_NE(out_.find(std::string("got '") + v + "'"), std::string::npos) << v << ": " << out_;
   }
   EXPECT_FALSE(fs::exists(out));

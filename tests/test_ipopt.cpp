@@ -91,6 +91,8 @@ TEST(Ipopt, OptionsPassThroughAndBadOptionsThrow) {
   EXPECT_EQ(refusal({{"tol", "abc"}}), "ipopt: option tol=abc is not a number in (0, inf)");
   EXPECT_EQ(refusal({{"tol", "0x1p-3"}}), "ipopt: option tol=0x1p-3 is not a number in (0, inf)");
   EXPECT_EQ(refusal({{"max_iter", "1.5"}}), "ipopt: option max_iter=1.5 is not an integer in [0, inf)");
+  EXPECT_EQ(refusal({{"max_iter", "99999999999"}}), "ipopt: option max_iter=99999999999 is not an integer in [0, inf)");
+  EXPECT_EQ(refusal({{"max_iter", "2000000000"}, {"acceptable_tol", "1e-320"}}), "accepted");  // 10 digits; tiny
   EXPECT_EQ(refusal({{"mu_strategy", "fast"}}), "ipopt: option mu_strategy=fast: the value must be one of monotone, adaptive");
   EXPECT_EQ(refusal({{"tol", "1e-7"}, {"tol", "1e-8"}}), "ipopt: option tol given twice (1e-7, 1e-8)");
   EXPECT_NE(refusal({{"output_file", "a b.txt"}}).find("cannot be passed to Ipopt"), std::string::npos);

@@ -146,12 +146,17 @@ TEST_F(MeshInput, NonOrientableSurfacesAreNamedSo) {
       "OFF\n6 10 0\n1 0 0\n0 1 0\n0 0 1\n-1 0 0\n0 -1 0\n0 0 -1\n"
       "3 0 1 2\n3 0 2 3\n3 0 3 4\n3 0 4 5\n3 0 5 1\n3 1 2 4\n3 2 3 5\n3 3 4 1\n3 4 5 2\n3 5 1 3\n";
   const std::string path = write("rp2.off", rp2);
-  expect_refused(path, "not orientable (Euler characteristic 1)");
+  expect_refused(path, "not orientable");
   const TopologyReport r = analyse_topology(read_mesh(path));
   EXPECT_FALSE(r.orientable);
   EXPECT_EQ(r.boundary_edges + r.nonmanifold_edges + r.nonmanifold_vertices, 0);
   EXPECT_EQ(r.genus, -1);  // not "genus 0", which (2 - 1) / 2 would say
   for (const auto& m : r.problems) EXPECT_EQ(m.find("genus 0 ("), std::string::npos) << m;
+  // with an unused vertex as well, both are said
+  const TopologyReport u = analyse_topology(read_mesh(write("rp2u.off", "OFF\n7 10 0\n1 0 0\n0 1 0\n0 0 1\n-1 0 0\n0 -1 0\n0 0 -1\n9 9 9\n" +
+                                                                          rp2.substr(rp2.find("3 0 1 2")))));
+  EXPECT_FALSE(u.orientable);
+  EXPECT_EQ(u.problems.size(), 2u);
 }
 
 TEST_F(MeshInput, OrientationIsDecidedFarFromTheOrigin) {

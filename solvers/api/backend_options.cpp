@@ -37,6 +37,14 @@ bool is_decimal_number(const std::string& s) {
   return i == s.size();
 }
 
+bool parse_decimal(const std::string& s, double* out) {
+  if (!is_decimal_number(s)) return false;
+  const double v = std::strtod(s.c_str(), nullptr);  // ERANGE on underflow gives the rounded value
+  if (!std::isfinite(v)) return false;
+  *out = v;
+  return true;
+}
+
 BackendOptionReader::BackendOptionReader(std::string backend,
                                          const std::vector<std::pair<std::string, std::string>>& given)
     : backend_(std::move(backend)) {
@@ -83,15 +91,7 @@ std::optional<double> BackendOptionReader::number_or_auto(const std::string& key
   const std::string* v = lookup(key);
   if (!v || *v == "auto") return std::nullopt;
   double d = 0;
-  bool ok = is_decimal_number(*v);
-  if (ok) {
-    try {
-      d = std::stod(*v);
-    } catch (const std::exception&) {  // out of double's range
-      ok = false;
-    }
-  }
-  if (!ok || !std::isfinite(d) || d < lo || d > hi)
+  if (!parse_decimal(*v, &d) || d < lo || d > hi)
     throw std::invalid_argument(backend_ + ": option " + key + "=" + *v + " is not a number in " + interval(lo, hi));
   return d;
 }

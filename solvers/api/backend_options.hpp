@@ -22,6 +22,10 @@ void refuse_repeated_options(const std::string& backend, const std::vector<std::
 /// the mantissa, nothing before or after (no hexadecimal, inf, nan or spaces, which strtod takes).
 bool is_decimal_number(const std::string& s);
 
+/// A plain decimal number (is_decimal_number) as a finite double: true and *out set, or false
+/// (not decimal, or beyond double's range; a value below the smallest double is rounded, not refused).
+bool parse_decimal(const std::string& s, double* out);
+
 class BackendOptionReader {
  public:
   /// backend: the name used in messages ("nlopt: option ..."). A key given twice is refused

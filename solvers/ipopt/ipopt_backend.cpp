@@ -15,8 +15,12 @@
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
 
+#include <cctype>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <limits>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -43,16 +47,8 @@ void check_ipopt_option(Ipopt::RegisteredOptions& registry, const std::string& k
   };
   switch (opt->Type()) {
     case Ipopt::OT_Number: {
-      bool ok = is_decimal_number(value);
       double d = 0;
-      if (ok) {
-        try {
-          d = std::stod(value);
-        } catch (const std::exception&) {
-          ok = false;
-        }
-      }
-      if (!ok || !std::isfinite(d) || !opt->IsValidNumberSetting(d))
+      if (!parse_decimal(value, &d) || !opt->IsValidNumberSetting(d))
         throw std::invalid_argument(given + " is not a number in " +
                                     bound(opt->HasLower(), opt->LowerStrict(), opt->HasLower() ? opt->LowerNumber() : 0, true) +
                                     ", " +
@@ -60,9 +56,13 @@ void check_ipopt_option(Ipopt::RegisteredOptions& registry, const std::string& k
       break;
     }
     case Ipopt::OT_Integer: {
-      const bool digits = !value.empty() && value.find_first_not_of("0123456789", value[0] == '-' ? 1 : 0) == std::string::npos &&
-                          value != "-" && value.size() < 10;
-      if (!digits || !opt->IsValidIntegerSetting(static_cast<Index>(std::stol(value))))
+      errno = 0;
+      char* end = nullptr;
+      const long v = std::strtol(value.c_str(), &end, 10);
+      const bool integer = std::isdigit(static_cast<unsigned char>(value.back())) && *end == '\0' && errno == 0 &&
+                           !std::isspace(static_cast<unsigned char>(value[0])) && v >= std::numeric_limits<Index>::min() &&
+                           v <= std::numeric_limits<Index>::max();
+      if (!integer || !opt->IsValidIntegerSetting(static_cast<Index>(v)))
         throw std::invalid_argument(given + " is not an integer in " +
                                     bound(opt->HasLower(), false, opt->HasLower() ? opt->LowerInteger() : 0, true) + ", " +
                                     bound(opt->HasUpper(), false, opt->HasUpper() ? opt->UpperInteger() : 0, false));
