@@ -50,9 +50,12 @@ void check_ipopt_option(Ipopt::RegisteredOptions& registry, const std::string& k
       double d = 0;
       if (!parse_decimal(value, &d) || !opt->IsValidNumberSetting(d))
         throw std::invalid_argument(given + " is not a number in " +
-                                    bound(opt->HasLower(), opt->LowerStrict(), opt->HasLower() ? opt->LowerNumber() : 0, true) +
+                                    // (Ipopt leaves the strictness of a missing bound uninitialized: not read then)
+                                    bound(opt->HasLower(), opt->HasLower() && opt->LowerStrict(),
+                                          opt->HasLower() ? opt->LowerNumber() : 0, true) +
                                     ", " +
-                                    bound(opt->HasUpper(), opt->UpperStrict(), opt->HasUpper() ? opt->UpperNumber() : 0, false));
+                                    bound(opt->HasUpper(), opt->HasUpper() && opt->UpperStrict(),
+                                          opt->HasUpper() ? opt->UpperNumber() : 0, false));
       break;
     }
     case Ipopt::OT_Integer: {
