@@ -15,6 +15,7 @@
 #include "errors.hpp"
 #include "morph.hpp"
 #include "pipeline.hpp"
+#include "timing.hpp"
 
 namespace {
 
@@ -26,10 +27,6 @@ enum Exit { kOk = 0, kUsage = 1, kBadInput = 2, kSolveFailed = 3, kOutputError =
 const char* kExitCodes =
     "Exit codes: 0 ok, 1 usage error, 2 bad input (unreadable file or mesh refused), "
     "3 solver failed / did not converge / map not valid, 4 output cannot be written, 5 internal error.";
-
-double seconds_since(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-}
 
 int cmd_info(const std::string& in, bool json) {
   ReadInfo ri;
@@ -259,7 +256,53 @@ struct MorphArgs {
   std::string a, b, dir, sphere_a, sphere_b, size = "512x512";
   int frames = RenderOptions{}.frames;
   bool no_render = false, no_gif = false;
+  std::string features, landmarks, feature_mode = "elastic";
+  double landmark_weight = features::GuidedOptions{}.landmark_weight;
 };
+
+// --features defaults to none, or to landmarks when --landmarks is given.
+FeatureRequest feature_request(const MorphArgs& m, const ParamRequest& param) {
+  FeatureRequest fr;
+  fr.source = m.features.empty() ? (m.landmarks.empty() ? FeatureSource::None : FeatureSource::Landmarks)
+                                 : parse_feature_source(m.features);
+  if (!m.landmarks.empty() && (fr.source == FeatureSource::None || fr.source == FeatureSource::Auto))
+    throw std::invalid_argument("--landmarks is used with --features landmarks or both, not " +
+                                std::string(to_string(fr.source)));
+  fr.landmarks_path = m.landmarks;
+  fr.guided.mode = features::parse_guided_mode(m.feature_mode);
+  fr.guided.landmark_weight = m.landmark_weight;
+  fr.guided.eps_fraction = param.eps_fraction;
+  fr.guided.solver.max_iterations = param.solver_options.max_iterations;
+  fr.guided.solver.tolerance = param.solver_options.tolerance;
+  fr.guided.solver.time_limit_s = param.solver_options.time_limit_s;
+  return fr;
+}
+
+// `spheremorph features IN -o OUT.ply [--json FILE]`: the feature stage's view of one mesh.
+int cmd_features(const std::string& in, const std::string& out, const std::string& json_path) {
+  if (fs::path(out).extension() != ".ply") throw std::invalid_argument(out + ": output extension must be .ply");
+  for (const std::string& o : {out, json_path})
+    if (!o.empty() && same_file(o, in)) {
+      std::cerr << "spheremorph: " << o << ": is the input file " << in << "; refusing to overwrite it\n";
+      return kUsage;
+    }
+  if (!json_path.empty() && same_file(json_path, out)) throw std::invalid_argument("--json and -o name the same file");
+  check_output_file(out);
+  if (!json_path.empty()) check_output_file(json_path);
+  const LoadedMesh lm = load_and_check_mesh(in);
+  const features::ModelFeatures f = features::analyse_features(lm.mesh);
+  write_features_ply(out, lm.mesh, f);
+  if (!json_path.empty()) {
+    nlohmann::json j = model_features_json(lm.mesh, f);
+    j["input"] = in;
+    j["identity"] = run_identity();
+    write_json_file(json_path, j);
+  }
+  std::cerr << "spheremorph: " << in << ": " << f.regions.regions.size() << " feature regions, "
+            << f.regions.feature_points.size() << " feature points (max concavity "
+            << f.concavity.relative.maxCoeff() << " sqrt(area)) in " << f.time_s << " s; written to " << out << "\n";
+  return kOk;
+}
 
 int cmd_morph(const MorphArgs& m, const ParamArgs& pa) {
   MorphRequest req;
@@ -275,6 +318,7 @@ int cmd_morph(const MorphArgs& m, const ParamArgs& pa) {
   req.render.frames = m.frames;
   req.render_frames = !m.no_render;
   req.make_gif = !m.no_gif;
+  req.features = feature_request(m, req.param);
   Progress progress(!pa.quiet && isatty(STDERR_FILENO));
   req.param.solver_options.progress = [&progress](const IterationRecord& r) { progress(r); };
 
@@ -288,6 +332,12 @@ int cmd_morph(const MorphArgs& m, const ParamArgs& pa) {
               << " |F|=" << o.on_a.num_faces() << " K=" << o.num_intersections << "; maps "
               << run.a.time_map_s + run.b.time_map_s << " s, overlay " << run.time_overlay_s << " s, render "
               << run.time_render_s << " s; written to " << m.dir << "\n";
+    const FeatureStageRun& fst = run.features;
+    if (fst.enabled)
+      std::cerr << "spheremorph: features (" << to_string(fst.source) << ", " << features::to_string(req.features.guided.mode)
+                << "): " << fst.pairs.size() << " pairs, residual " << fst.guided.residual_before << " -> "
+                << fst.guided.residual_rotated << " (rotation) -> " << fst.guided.residual_after << " rad; "
+                << run.time_features_s << " s\n";
   }
   return kOk;
 }
@@ -335,8 +385,25 @@ int main(int argc, char** argv) {
   morph->add_option("--sphere-b", ma.sphere_b, "precomputed certified spherical map of B");
   morph->add_flag("--no-render", ma.no_render, "skip the frames and the GIF");
   morph->add_flag("--no-gif", ma.no_gif, "skip the GIF (frames are still rendered)");
+  morph->add_option("--features", ma.features,
+                    "feature pairs guiding B's map: none, auto (detected and matched), landmarks (--landmarks), both "
+                    "[default: none, or landmarks when --landmarks is given]")
+      ->check(CLI::IsMember({"none", "auto", "landmarks", "both"}));
+  morph->add_option("--landmarks", ma.landmarks, "pairs 'vertex_of_A vertex_of_B' (0-based), one a line, # comments");
+  morph->add_option("--feature-mode", ma.feature_mode,
+                    "elastic: non-rigid, pairs meet (newton); paper: eqs. 12+13 on Ipopt; rotation: the closed form")
+      ->check(CLI::IsMember({"elastic", "paper", "rotation"}))->capture_default_str();
+  morph->add_option("--landmark-weight", ma.landmark_weight, "elastic: pull of a pair relative to a vertex's target")
+      ->check(CLI::PositiveNumber)->capture_default_str();
   add_param_options(morph, mpa);
   morph->footer(kExitCodes);
+
+  std::string feat_in, feat_out, feat_json;
+  auto* feat = app.add_subcommand("features", "feature regions and points of a mesh (paper Section 5) for inspection");
+  feat->add_option("IN", feat_in, "the mesh")->required();
+  feat->add_option("-o,--output", feat_out, "PLY: regions as face colours, feature points as red vertices")->required();
+  feat->add_option("--json", feat_json, "write the record (regions, graph, points, times)");
+  feat->footer(kExitCodes);
 
   auto* solvers = app.add_subcommand("solvers", "list the compiled-in back-ends and their capabilities");
 
@@ -351,6 +418,7 @@ int main(int argc, char** argv) {
     if (*param) return cmd_param(pa);
     if (*morph) return cmd_morph(ma, mpa);
     if (*check) return cmd_check(check_in, check_sphere);
+    if (*feat) return cmd_features(feat_in, feat_out, feat_json);
     if (*info) return cmd_info(info_in, info_json);
     if (*solvers) {
       for (const auto& b : available_backends())

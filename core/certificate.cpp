@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "problem.hpp"  // det3
+
 namespace sm {
 
 namespace {
@@ -24,10 +26,6 @@ inline int exact_sign(const double* a, const double* b, const double* c) {
   const CGAL::Orientation o =
       CGAL::orientation(origin, CPoint(a[0], a[1], a[2]), CPoint(b[0], b[1], b[2]), CPoint(c[0], c[1], c[2]));
   return o == CGAL::POSITIVE ? 1 : (o == CGAL::NEGATIVE ? -1 : 0);
-}
-
-inline double det3(const double* a, const double* b, const double* c) {
-  return a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2]) + a[2] * (b[0] * c[1] - b[1] * c[0]);
 }
 
 inline double dot3(const double* a, const double* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }

@@ -21,6 +21,9 @@
 #include <utility>
 #include <vector>
 
+#include "problem.hpp"  // det3
+#include "timing.hpp"
+
 namespace sm {
 
 const char* to_string(InitMethod m) {
@@ -52,8 +55,6 @@ using Vec3 = Eigen::Vector3d;
 using cplx = std::complex<double>;
 constexpr double kPi = 3.14159265358979323846;
 
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
-
 std::string fmt(double v, int prec = 3) {
   std::ostringstream s;
   s.precision(prec);
@@ -72,10 +73,6 @@ void check_inputs(const TriMesh& mesh, const Points& target, const char* who) {
 }
 
 inline Vec3 row(const Points& X, int i) { return Vec3(X(i, 0), X(i, 1), X(i, 2)); }
-
-inline double det3v(const double* a, const double* b, const double* c) {
-  return a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2]) + a[2] * (b[0] * c[1] - b[1] * c[0]);
-}
 
 // ---------------------------------------------------------------------------------------------
 // Cheap floating-point validity test: folds (det <= 0), min det, and the cover (sum of signed
@@ -97,7 +94,7 @@ double cover_of(const Faces& F, const Points& X) {
     const double* c = x + 3 * F(f, 2);
     const double den = 1.0 + (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) + (b[0] * c[0] + b[1] * c[1] + b[2] * c[2]) +
                        (c[0] * a[0] + c[1] * a[1] + c[2] * a[2]);
-    sum += 2.0 * std::atan2(det3v(a, b, c), den);
+    sum += 2.0 * std::atan2(det3(a, b, c), den);
   }
   return sum / (4.0 * kPi);
 }
@@ -111,7 +108,7 @@ FastCheck fast_check(const Faces& F, const Points& X) {
   }
   const double* x = X.data();
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
-    const double d = det3v(x + 3 * F(f, 0), x + 3 * F(f, 1), x + 3 * F(f, 2));
+    const double d = det3(x + 3 * F(f, 0), x + 3 * F(f, 1), x + 3 * F(f, 2));
     if (!(d > 0)) ++r.folds;
     r.min_det = std::min(r.min_det, d);
   }
@@ -386,17 +383,23 @@ std::vector<double> arc_fractions(const Points& V, const std::vector<int>& chain
 }  // namespace
 
 // =============================================================================================
-void rotate_onto(Points& X, const Points& target) {
-  if (X.rows() != target.rows())
-    throw std::invalid_argument("rotate_onto: X has " + std::to_string(X.rows()) + " rows, target " +
-                                std::to_string(target.rows()));
-  if (X.rows() == 0 || !X.allFinite() || !target.allFinite()) return;
-  const Eigen::Matrix3d H = X.transpose() * target;  // sum_i x_i t_i^T
+Eigen::Matrix3d best_rotation(const Points& X, const Points& target, const Eigen::VectorXd& weights) {
+  if (X.rows() != target.rows() || (weights.size() > 0 && weights.size() != X.rows()))
+    throw std::invalid_argument("best_rotation: X has " + std::to_string(X.rows()) + " rows, target " +
+                                std::to_string(target.rows()) + ", weights " + std::to_string(weights.size()));
+  if (X.rows() == 0 || !X.allFinite() || !target.allFinite()) return Eigen::Matrix3d::Identity();
+  // sum_i w_i x_i t_i^T
+  const Eigen::Matrix3d H = weights.size() > 0 ? Eigen::Matrix3d(X.transpose() * weights.asDiagonal() * target)
+                                               : Eigen::Matrix3d(X.transpose() * target);
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Eigen::Matrix3d U = svd.matrixU(), V = svd.matrixV();
   Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
   if ((V * U.transpose()).determinant() < 0) D(2, 2) = -1;  // a rotation, never a reflection
-  const Eigen::Matrix3d R = V * D * U.transpose();           // R x_i ~ t_i
+  return V * D * U.transpose();                              // R x_i ~ t_i
+}
+
+void rotate_onto(Points& X, const Points& target) {
+  const Eigen::Matrix3d R = best_rotation(X, target);
   X = (X * R.transpose()).eval();
 }
 
@@ -453,7 +456,7 @@ InitResult laplace_init(const TriMesh& mesh, const Points& target, const InitOpt
     for (int f = 0; f < nf; ++f) {
       const int ia = F(f, 0), ib = F(f, 1), ic = F(f, 2);
       const double *a = x + 3 * ia, *b = x + 3 * ib, *c = x + 3 * ic;
-      const double d = det3v(a, b, c);
+      const double d = det3(a, b, c);
       folds += !(d > 0);
       min_det = std::min(min_det, d);
       const double e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
@@ -1024,7 +1027,7 @@ InitResult unfold_locally(const TriMesh& mesh, const Points& target, const Point
   const double wanted = options.min_det_fraction * 8.0 * kPi / std::max(1, nf);
   std::vector<double> bound(nf);
   for (int f = 0; f < nf; ++f)
-    bound[f] = std::min(wanted, 0.5 * det3v(S.data() + 3 * F(f, 0), S.data() + 3 * F(f, 1), S.data() + 3 * F(f, 2)));
+    bound[f] = std::min(wanted, 0.5 * det3(S.data() + 3 * F(f, 0), S.data() + 3 * F(f, 1), S.data() + 3 * F(f, 2)));
 
   InitResult res;
   res.method = InitMethod::Laplace;
@@ -1047,7 +1050,7 @@ InitResult unfold_locally(const TriMesh& mesh, const Points& target, const Point
     bad = 0;
     std::vector<char> hit(n, 0);
     for (int f = 0; f < nf; ++f) {
-      const double d = det3v(X.data() + 3 * F(f, 0), X.data() + 3 * F(f, 1), X.data() + 3 * F(f, 2));
+      const double d = det3(X.data() + 3 * F(f, 0), X.data() + 3 * F(f, 1), X.data() + 3 * F(f, 2));
       if (!(d > bound[f])) {
         ++bad;
         for (int k = 0; k < 3; ++k) hit[F(f, k)] = 1;

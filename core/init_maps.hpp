@@ -78,7 +78,12 @@ struct LocalUnfoldOptions {
 InitResult unfold_locally(const TriMesh& mesh, const Points& target, const Points& start,
                           const LocalUnfoldOptions& options = {});
 
-/// Best rotation R (det R = +1) minimising sum |R x_i - t_i|^2, applied to X in place.
+/// Best rotation R (det R = +1) minimising sum w_i |R x_i - t_i|^2 (orthogonal Procrustes /
+/// Kabsch with the determinant fix; w = 1 when weights is empty). Identity for empty or
+/// non-finite input. Throws std::invalid_argument on mismatched sizes.
+Eigen::Matrix3d best_rotation(const Points& X, const Points& target, const Eigen::VectorXd& weights = {});
+
+/// X <- X R^T with R = best_rotation(X, target).
 void rotate_onto(Points& X, const Points& target);
 
 }  // namespace sm

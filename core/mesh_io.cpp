@@ -13,9 +13,9 @@
 #include <iomanip>
 #include <limits>
 #include <map>
-#include <random>
 #include <sstream>
 
+#include "atomic_file.hpp"
 #include "errors.hpp"
 
 namespace sm {
@@ -615,11 +615,7 @@ void write_mesh(const std::string& path, const TriMesh& mesh) {
   if (dir.empty()) dir = ".";
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw IOError(path + ": directory " + dir.string() + " does not exist");
-  std::random_device rd;
-  const fs::path tmp = dir / ("." + target.filename().string() + ".tmp" + std::to_string(rd() % 1000000));
-  {
-    std::FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (!f) throw IOError(path + ": cannot be written (" + std::strerror(errno) + ")");
+  write_file_atomically(path, [&](std::FILE* f) {
     const long nv = mesh.V.rows(), nf = mesh.F.rows();
     int ok = 1;
     if (ext == ".off") ok = std::fprintf(f, "OFF\n%ld %ld 0\n", nv, nf) > 0;
@@ -635,17 +631,8 @@ void write_mesh(const std::string& path, const TriMesh& mesh) {
       if (ext == ".obj") ok = std::fprintf(f, "f %d %d %d\n", mesh.F(k, 0) + 1, mesh.F(k, 1) + 1, mesh.F(k, 2) + 1) > 0;
       else ok = std::fprintf(f, "3 %d %d %d\n", mesh.F(k, 0), mesh.F(k, 1), mesh.F(k, 2)) > 0;
     }
-    ok = (std::fclose(f) == 0) && ok;
-    if (!ok) {
-      fs::remove(tmp, ec);
-      throw IOError(path + ": write failed (disk full?)");
-    }
-  }
-  fs::rename(tmp, target, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw IOError(path + ": could not be moved into place: " + ec.message());
-  }
+    return ok != 0;
+  });
 }
 
 }  // namespace sm

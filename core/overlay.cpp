@@ -60,6 +60,8 @@
 
 #include "certificate.hpp"
 #include "errors.hpp"
+#include "problem.hpp"  // det3
+#include "timing.hpp"
 
 namespace sm {
 
@@ -67,14 +69,8 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
-
 /// Exact sign of det(a, b, c): the certificate's predicate (CGAL's filtered orientation).
 inline int orient(const double* a, const double* b, const double* c) { return orientation_sign(a, b, c); }
-
-inline double det3(const double* a, const double* b, const double* c) {
-  return a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2]) + a[2] * (b[0] * c[1] - b[1] * c[0]);
-}
 
 /// Thrown inside an attempt when an exact predicate is zero: the attempt is retried after a rotation.
 struct Degenerate {};
@@ -255,14 +251,21 @@ void check_input(const TriMesh& mesh, const Points& sphere, const std::string& n
   if (!cert.valid) throw InputError("overlay: map " + name + " is not certified valid:\n" + cert.report());
 }
 
-/// Gnomonic barycentric coordinates of x in face f of (F, P), applied to the 3D vertices V.
-Eigen::RowVector3d gnomonic(const double* x, const Faces& F, const Points& P, const Points& V, int f) {
+/// Gnomonic barycentric coordinates of x in face f of (F, P), applied to the 3D vertices V: the
+/// position; bary receives the normalised coordinates for the corners F(f, 0..2).
+Eigen::RowVector3d gnomonic(const double* x, const Faces& F, const Points& P, const Points& V, int f,
+                            Eigen::Ref<Eigen::RowVector3d> bary) {
   const int ia = F(f, 0), ib = F(f, 1), ic = F(f, 2);
   const double *a = P.data() + 3 * ia, *b = P.data() + 3 * ib, *c = P.data() + 3 * ic;
   // x is strictly inside (exact), so a slightly negative rounded weight is 0 in truth.
   const double wa = std::max(0.0, det3(x, b, c)), wb = std::max(0.0, det3(a, x, c)), wc = std::max(0.0, det3(a, b, x));
   const double sum = wa + wb + wc;
-  if (!(sum > 0)) return V.row(ia);  // unreachable for a non-degenerate face; keeps the result finite
+  if (!(sum > 0)) {  // unreachable for a non-degenerate face; keeps the result finite
+    bary << 1, 0, 0;
+    return V.row(ia);
+  }
+  bary << wa / sum, wb / sum, wc / sum;
+  // The position from the unnormalised weights, as before the coordinates were exposed (same bits).
   return (wa * V.row(ia) + wb * V.row(ib) + wc * V.row(ic)) / sum;
 }
 
@@ -469,14 +472,18 @@ OverlayResult overlay_spherical_meshes(const TriMesh& a, const Points& sphere_a,
   res.sphere.resize(nV, 3);
   res.on_a.V.resize(nV, 3);
   res.on_b.V.resize(nV, 3);
+  res.a_in_b_face = TA.loc;  // every vertex was located by the traces (the seeds by their scan)
+  res.b_in_a_face = TB.loc;
+  res.a_in_b_bary.resize(nA, 3);
+  res.b_in_a_bary.resize(nB, 3);
   for (int i = 0; i < nA; ++i) {
     res.sphere.row(i) = sphere_a.row(i);
     res.on_a.V.row(i) = a.V.row(i);
-    res.on_b.V.row(i) = gnomonic(pa + 3 * i, b.F, pb, b.V, TA.loc[i]);
+    res.on_b.V.row(i) = gnomonic(pa + 3 * i, b.F, pb, b.V, TA.loc[i], res.a_in_b_bary.row(i));
   }
   for (int j = 0; j < nB; ++j) {
     res.sphere.row(nA + j) = pb.row(j);
-    res.on_a.V.row(nA + j) = gnomonic(pb.data() + 3 * j, a.F, sphere_a, a.V, TB.loc[j]);
+    res.on_a.V.row(nA + j) = gnomonic(pb.data() + 3 * j, a.F, sphere_a, a.V, TB.loc[j], res.b_in_a_bary.row(j));
     res.on_b.V.row(nA + j) = b.V.row(j);
   }
   for (int c = 0; c < K; ++c) {

@@ -27,6 +27,14 @@ struct OverlayResult {
   TriMesh on_b;               ///< same faces and vertex order, positions on mesh B
   Points sphere;              ///< merged vertices on the unit sphere (A's sphere frame)
   std::vector<int> face_a, face_b;   ///< per merged face: containing face of A / of B
+  /// The vertex correspondence (paper Section 4): where each vertex of A lies on mesh B and each
+  /// vertex of B on mesh A. a_in_b_face[i] is the face of B whose spherical triangle contains A's
+  /// vertex i and row i of a_in_b_bary its gnomonic barycentric coordinates for the corners
+  /// b.F(face, 0..2) (non-negative, summing to 1), the ones its position on B was projected with:
+  /// on_b.V.row(i) = sum_k a_in_b_bary(i, k) * b.V.row(b.F(a_in_b_face[i], k)) up to rounding.
+  /// b_in_a_face, b_in_a_bary: the same for B's vertex j on A (merged vertex V_A + j).
+  std::vector<int> a_in_b_face, b_in_a_face;
+  Points a_in_b_bary, b_in_a_bary;
   int num_a_vertices = 0, num_b_vertices = 0, num_intersections = 0;  ///< V_A, V_B, K
   int retries = 0;            ///< rotations applied to resolve degeneracies (0 = none needed)
   Eigen::Matrix3d rotation_b = Eigen::Matrix3d::Identity(); ///< rotation applied to S_B

@@ -40,11 +40,33 @@ SphereProblem::SphereProblem(Faces F, Points target, double eps_fraction, Constr
     }
 }
 
+void SphereProblem::set_edge_constraints(std::vector<double> values, std::vector<double> bands) {
+  if (values.size() != edges_.size() || bands.size() != edges_.size())
+    throw std::invalid_argument("SphereProblem: " + std::to_string(values.size()) + " edge values and " +
+                                std::to_string(bands.size()) + " bands for " + std::to_string(edges_.size()) + " edges");
+  for (size_t e = 0; e < bands.size(); ++e)
+    if (!(bands[e] >= 0) || !std::isfinite(bands[e]) || !std::isfinite(values[e]))
+      throw std::invalid_argument("SphereProblem: edge bands must be finite numbers >= 0");
+  edge_values_ = std::move(values);
+  edge_bands_ = std::move(bands);
+}
+
+std::vector<std::array<int, 2>> SphereProblem::edges() const {
+  std::vector<std::array<int, 2>> out(edges_.size());
+  for (size_t e = 0; e < edges_.size(); ++e) out[e] = {edges_[e][1], edges_[e][0]};
+  return out;
+}
+
 void SphereProblem::constraint_bounds(double* lower, double* upper, double infinity) const {
   for (int i = 0; i < n_; ++i) lower[i] = upper[i] = 1.0;
   for (int r = 0; r < num_orientation_constraints(); ++r) {
     lower[n_ + r] = eps_fraction_;
     upper[n_ + r] = infinity;
+  }
+  const int e0 = n_ + num_orientation_constraints();
+  for (int e = 0; e < num_edge_constraints(); ++e) {
+    lower[e0 + e] = edge_values_[e] - edge_bands_[e];
+    upper[e0 + e] = edge_values_[e] + edge_bands_[e];
   }
 }
 
@@ -92,6 +114,11 @@ void SphereProblem::constraints(const double* x, double* g) const {
       go[3 * f + 2] = scale_ * (t[0] * c[0] + t[1] * c[1] + t[2] * c[2]);
     }
   }
+  double* ge = g + n_ + num_orientation_constraints();
+  for (int e = 0; e < num_edge_constraints(); ++e) {
+    const double *a = x + 3 * edges_[e][0], *b = x + 3 * edges_[e][1];
+    ge[e] = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+  }
 }
 
 void SphereProblem::jacobian_structure(int* rows, int* cols) const {
@@ -105,6 +132,10 @@ void SphereProblem::jacobian_structure(int* rows, int* cols) const {
       for (int c = 0; c < 3; ++c)
         for (int d = 0; d < 3; ++d) rows[k] = row, cols[k++] = 3 * F_(f, c) + d;
     }
+  const int e0 = n_ + num_orientation_constraints();
+  for (int e = 0; e < num_edge_constraints(); ++e)
+    for (int end = 0; end < 2; ++end)
+      for (int d = 0; d < 3; ++d) rows[k] = e0 + e, cols[k++] = 3 * edges_[e][end] + d;
 }
 
 void SphereProblem::jacobian_values(const double* x, double* values) const {
@@ -120,6 +151,11 @@ void SphereProblem::jacobian_values(const double* x, double* values) const {
     for (int r = 0; r < rpf; ++r)
       for (int q = 0; q < 9; ++q) values[k++] = scale_ * g[q];
   }
+  for (int e = 0; e < num_edge_constraints(); ++e) {  // d(v_i . v_j)/dv_i = v_j and back
+    const double *a = x + 3 * edges_[e][0], *b = x + 3 * edges_[e][1];
+    for (int d = 0; d < 3; ++d) values[k++] = b[d];
+    for (int d = 0; d < 3; ++d) values[k++] = a[d];
+  }
 }
 
 void SphereProblem::hessian_structure(int* rows, int* cols) const {
@@ -128,6 +164,9 @@ void SphereProblem::hessian_structure(int* rows, int* cols) const {
   static constexpr int R[6] = {0, 0, 1, 1, 2, 2}, C[6] = {1, 2, 0, 2, 0, 1};
   for (const auto& e : edges_)
     for (int q = 0; q < 6; ++q) rows[k] = 3 * e[0] + R[q], cols[k++] = 3 * e[1] + C[q];
+  if (has_edge_constraints())
+    for (const auto& e : edges_)
+      for (int d = 0; d < 3; ++d) rows[k] = 3 * e[0] + d, cols[k++] = 3 * e[1] + d;
 }
 
 void SphereProblem::hessian_values(const double* x, double sigma, const double* lambda, double* values) const {
@@ -156,6 +195,11 @@ void SphereProblem::hessian_values(const double* x, double sigma, const double* 
       blk[4] += s * w[1];
       blk[5] -= s * w[0];
     }
+  }
+  if (has_edge_constraints()) {
+    const double* le = lambda + n_ + num_orientation_constraints();
+    double* diag = off + 6 * edges_.size();
+    for (int e = 0; e < num_edge_constraints(); ++e) diag[3 * e] = diag[3 * e + 1] = diag[3 * e + 2] = le[e];
   }
 }
 

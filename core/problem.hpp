@@ -55,8 +55,23 @@ class SphereProblem {
   int num_variables() const { return 3 * n_; }
   int rows_per_face() const { return mode_ == ConstraintMode::Paper ? 3 : 1; }
   int num_orientation_constraints() const { return rows_per_face() * num_faces(); }
-  /// |C| as the paper counts it: sphere + orientation constraints.
-  int num_constraints() const { return n_ + num_orientation_constraints(); }
+  /// |C| as the paper counts it: sphere + orientation (+ edge) constraints.
+  int num_constraints() const { return n_ + num_orientation_constraints() + num_edge_constraints(); }
+
+  // --- Edge constraints (paper eq. 13, the feature-guided step of Section 5): one row per
+  //     undirected edge (i < j, mesh_edges order) after the orientation rows,
+  //       c_e(x) = v_i . v_j  in  [value_e - band_e, value_e + band_e].
+  //     Only back-ends with BackendInfo::edge_constraints state them; the others refuse the
+  //     problem. A zero band is an equality (the paper's); with the sphere equalities that is more
+  //     equalities (|V| + |E| = 4|V| - 6) than variables (3|V|), so interior-point solvers need a
+  //     band > 0.
+  /// Sets the edge rows: values and bands per edge in mesh_edges(F) order. Throws
+  /// std::invalid_argument on a size mismatch or a negative / non-finite band.
+  void set_edge_constraints(std::vector<double> values, std::vector<double> bands);
+  int num_edge_constraints() const { return static_cast<int>(edge_values_.size()); }
+  bool has_edge_constraints() const { return !edge_values_.empty(); }
+  /// The mesh's undirected edges (lo, hi), in the order of the edge rows.
+  std::vector<std::array<int, 2>> edges() const;
   ConstraintMode mode() const { return mode_; }
   ObjectiveForm objective_form() const { return form_; }
   const Faces& faces() const { return F_; }
@@ -77,14 +92,17 @@ class SphereProblem {
   void constraints(const double* x, double* g) const;
 
   // Jacobian in triplet form: jacobian_nnz() entries, fixed structure.
-  int jacobian_nnz() const { return 3 * n_ + 9 * num_orientation_constraints(); }
+  int jacobian_nnz() const { return 3 * n_ + 9 * num_orientation_constraints() + 6 * num_edge_constraints(); }
   void jacobian_structure(int* rows, int* cols) const;
   void jacobian_values(const double* x, double* values) const;
 
   // Hessian of the Lagrangian  sigma * Hf + sum_r lambda_r * H g_r  (Hf = 0), lower triangle
   // (row >= col) in triplet form: 3 diagonal entries per vertex and the 6 off-diagonal entries of
-  // the skew 3x3 block of every edge.
-  int hessian_nnz() const { return 3 * n_ + 6 * static_cast<int>(edges_.size()); }
+  // the skew 3x3 block of every edge; with edge rows also the 3 diagonal entries of every edge's
+  // block (d2 (v_i . v_j) / dv_i dv_j = I).
+  int hessian_nnz() const {
+    return 3 * n_ + (has_edge_constraints() ? 9 : 6) * static_cast<int>(edges_.size());
+  }
   void hessian_structure(int* rows, int* cols) const;
   void hessian_values(const double* x, double sigma, const double* lambda, double* values) const;
 
@@ -103,6 +121,7 @@ class SphereProblem {
   // For face f and corner k: the edge of (F(f,k), F(f,k+1)) and whether F(f,k) is its hi end.
   std::vector<std::array<int, 3>> face_edge_;
   std::vector<std::array<bool, 3>> face_edge_hi_first_;
+  std::vector<double> edge_values_, edge_bands_;  // per edge (edges_ order), empty: no edge rows
 };
 
 /// Default eps_fraction: eps = 1e-3 of the mean face's det.

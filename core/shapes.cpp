@@ -1,5 +1,6 @@
 #include "shapes.hpp"
 
+#include "problem.hpp"  // det3
 #include "topology.hpp"
 
 #include <Eigen/Geometry>
@@ -20,8 +21,6 @@ namespace {
 using Vec3 = Eigen::Vector3d;
 
 Vec3 row(const Points& V, int i) { return V.row(i).transpose(); }
-
-double det3(const Vec3& a, const Vec3& b, const Vec3& c) { return a.dot(b.cross(c)); }
 
 
 /// Builds a TriMesh from vertex and face lists.
@@ -46,7 +45,7 @@ TriMesh regular_polyhedron(const std::vector<Vec3>& verts, double edge) {
       if (!is_edge(i, j)) continue;
       for (int k = j + 1; k < n; ++k) {
         if (!is_edge(i, k) || !is_edge(j, k)) continue;
-        if (det3(verts[i], verts[j], verts[k]) > 0)
+        if (det3(verts[i].data(), verts[j].data(), verts[k].data()) > 0)
           faces.push_back({i, j, k});
         else
           faces.push_back({i, k, j});

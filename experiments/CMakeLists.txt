@@ -31,3 +31,9 @@ target_link_libraries(bench_render PRIVATE sm_revision)
 # Overlay of two spherical maps + projection (results/bench_overlay.json).
 add_executable(bench_overlay bench_overlay.cpp)
 target_link_libraries(bench_overlay PRIVATE sm_overlay sm_param benchmark::benchmark_main)
+
+# Ground-truth correspondences, correspondence error and morph quality (CGAL's AABB tree and
+# self-intersection tests, confined to correspondence.cpp).
+add_executable(sm_correspondence correspondence.cpp)
+target_link_libraries(sm_correspondence PRIVATE sm_experiment_common CGAL::CGAL nlohmann_json::nlohmann_json CLI11::CLI11)
+target_compile_definitions(sm_correspondence PRIVATE _USE_MATH_DEFINES)

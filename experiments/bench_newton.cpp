@@ -47,21 +47,13 @@
 #include "revision.hpp"
 #include "shapes.hpp"
 #include "solver.hpp"
+#include "timing.hpp"
 #include "topology.hpp"
 
 namespace {
 
 using namespace sm;
 using Clock = std::chrono::steady_clock;
-
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-std::string load_average() {
-  std::ifstream in("/proc/loadavg");
-  std::string a, b, c;
-  if (!(in >> a >> b >> c)) return "";
-  return a + " " + b + " " + c;
-}
 
 // Peak resident set (kB) since the last reset_peak_rss(), from /proc/self/status.
 long peak_rss_kb() {
@@ -197,7 +189,7 @@ int main(int argc, char** argv) {
       unfold_message = lu.message;
       if (lu.success) start.X = lu.X;
     }
-    const double t_init = since(ti);
+    const double t_init = seconds_since(ti);
     const std::string name = (spec.rfind("gen:", 0) == 0 ? spec : std::filesystem::path(spec).stem().string()) +
                              (lod > 0 ? "-lod" + std::to_string(lod) : "") + (loop > 0 ? "-loop" + std::to_string(loop) : "");
     if (!start.success) {
@@ -223,7 +215,7 @@ int main(int argc, char** argv) {
         reset_peak_rss();
         const auto ts = Clock::now();
         SolverSummary s = backend->solve(problem, start.X, so);
-        const double t = since(ts);
+        const double t = seconds_since(ts);
         const long rss = peak_rss_kb();
         const std::string load_after = load_average();
         nlohmann::json j;

@@ -83,6 +83,7 @@
 #include "experiment_common.hpp"
 #include "pipeline.hpp"
 #include "shapes.hpp"
+#include "timing.hpp"
 
 #ifndef SM_SOURCE_DIR
 #define SM_SOURCE_DIR "."
@@ -94,8 +95,6 @@ using namespace sm;
 namespace fs = std::filesystem;
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 const char* kUsage =
     "usage: sm_experiment FILE.json [--shard I/N] [--out DIR] [--time-limit S] [--skip-existing] [--list | --check]\n"
@@ -545,13 +544,6 @@ PreparedMesh prepare_mesh(const Declaration& d, const MeshDecl& md) {
   }
   pm.time_load_s = seconds_since(t0);
   return pm;
-}
-
-std::string load_average() {
-  std::ifstream in("/proc/loadavg");
-  std::string a, b, c;
-  if (!(in >> a >> b >> c)) return "";
-  return a + " " + b + " " + c;
 }
 
 std::string fmt(const char* format, double v) {
@@ -1204,11 +1196,7 @@ int merge(int argc, char** argv) {
       if (!fs::is_regular_file(plot + part, ec) || fs::file_size(plot + part, ec) == 0)
         throw IOError(plot + ": gnuplot wrote no PNG");
     }
-    for (const auto& [tmp, path] : staged) {
-      std::error_code ec;
-      fs::rename(tmp, path, ec);
-      if (ec) throw IOError(path + ": cannot be moved into place: " + ec.message());
-    }
+    for (const auto& [tmp, path] : staged) move_into_place(tmp, path);
   } catch (const std::exception& e) {
     for (const auto& st : staged) {
       std::error_code ec;

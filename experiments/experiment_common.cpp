@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <fstream>
 #include <stdexcept>
 
 #include "backend_options.hpp"
@@ -10,6 +11,13 @@
 #include "shapes.hpp"
 
 namespace sm {
+
+std::string load_average() {
+  std::ifstream in("/proc/loadavg");
+  std::string a, b, c;
+  if (!(in >> a >> b >> c)) return "";
+  return a + " " + b + " " + c;
+}
 
 bool is_generated_spec(const std::string& spec) { return spec.rfind("gen:", 0) == 0; }
 

@@ -1,6 +1,7 @@
 #pragma once
-// What the experiment programs (sm_time_param, sm_experiment) share: generated test meshes named by
-// a spec string, and the least-squares fit behind the scaling exponents.
+// What the experiment programs (sm_time_param, sm_experiment, bench_newton) share: generated test
+// meshes named by a spec string, the least-squares fit behind the scaling exponents, and the load
+// figure recorded beside every timing.
 #include <cmath>
 #include <string>
 #include <vector>
@@ -26,6 +27,10 @@ LoadedMesh generate_mesh(const std::string& spec);
 
 /// A file path is read and checked (load_and_check_mesh); a gen: spec is generated.
 LoadedMesh load_mesh_spec(const std::string& spec);
+
+/// The first three fields of /proc/loadavg (1, 5, 15 minutes), or "" where there is none: other
+/// work on the machine inflates times, so every timed record carries it.
+std::string load_average();
 
 /// Least squares y = intercept + slope x (on log-log data: the exponent of a power law).
 struct LineFit {

@@ -43,14 +43,13 @@
 #include "experiment_common.hpp"
 #include "pipeline.hpp"
 #include "shapes.hpp"
+#include "timing.hpp"
 
 namespace {
 
 using namespace sm;
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 const char* kUsage =
     "usage: sm_time_param [--solver NAME] [--init auto|laplace|barycentric|tutte] [--repeats N]\n"
@@ -262,14 +261,6 @@ void print_fit(const std::vector<MeshSummary>& table) {
             << "  solve s / iter ~ " << fmt("%.3g", std::exp(fp.intercept)) << " * |V|^" << fmt("%.3f", fp.slope)
             << "   (r^2 = " << fmt("%.3f", fp.r2) << ")\n"
             << "  (paper: time ~ O(|V|^2))\n";
-}
-
-/// The first three fields of /proc/loadavg (1, 5, 15 minutes), or "" where there is none.
-std::string load_average() {
-  std::ifstream in("/proc/loadavg");
-  std::string a, b, c;
-  if (!(in >> a >> b >> c)) return "";
-  return a + " " + b + " " + c;
 }
 
 nlohmann::json read_records(const std::string& path) {

@@ -15,6 +15,7 @@
 #include <utility>
 #include <vector>
 
+#include "atomic_file.hpp"
 #include "errors.hpp"
 #include "render.hpp"
 #include "render_internal.hpp"
@@ -64,7 +65,7 @@ void make_gif(const std::string& frames_dir, const std::string& gif_path, int de
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw IOError(gif_path + ": directory " + dir.string() + " does not exist");
 
-  const std::string tmp = render_detail::temporary_path_beside(gif_path, ".gif");
+  const std::string tmp = temporary_path_beside(gif_path, ".gif");
   const std::string log = tmp + ".log";
   std::vector<std::string> args = {"convert", "-delay", std::to_string(delay_centiseconds), "-loop", "0"};
   for (const auto& f : frames) args.push_back(f.string());
@@ -115,7 +116,7 @@ void make_gif(const std::string& frames_dir, const std::string& gif_path, int de
   }
   std::error_code ignored;
   fs::remove(log, ignored);
-  render_detail::move_into_place(tmp, gif_path);
+  move_into_place(tmp, gif_path);
 }
 
 }  // namespace sm

@@ -20,6 +20,7 @@
 #include <map>
 #include <sstream>
 
+#include "atomic_file.hpp"
 #include "errors.hpp"
 #include "render.hpp"
 #include "render_internal.hpp"
@@ -155,17 +156,7 @@ void write_morph_glb(const std::string& path, const Faces& F, const Points& pos_
   std::ostringstream glb;
   tinygltf::TinyGLTF writer;
   if (!writer.WriteGltfSceneToStream(&m, glb, false, true)) throw IOError(path + ": glTF serialisation failed");
-  const std::string bytes = glb.str();
-
-  const std::string tmp = render_detail::temporary_path_beside(path);
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) throw IOError(path + ": cannot be written (" + std::strerror(errno) + ")");
-  const bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
-  if (std::fclose(f) != 0 || !ok) {
-    fs::remove(tmp, ec);
-    throw IOError(path + ": write failed (disk full?)");
-  }
-  render_detail::move_into_place(tmp, path);
+  write_text_file(path, glb.str());
 }
 
 }  // namespace sm

@@ -23,7 +23,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -35,9 +34,11 @@
 #include <system_error>
 #include <vector>
 
+#include "atomic_file.hpp"
 #include "errors.hpp"
 #include "morph_shaders.hpp"
 #include "render_internal.hpp"
+#include "timing.hpp"
 
 #if defined(__SANITIZE_ADDRESS__)
 #define SM_RENDER_ASAN 1
@@ -72,25 +73,6 @@ void check_morph_input(const Faces& F, const Points& pos_a, const Points& pos_b,
   if (!pos_a.allFinite() || !pos_b.allFinite()) throw InputError(what + ": non-finite vertex coordinates");
 }
 
-std::string temporary_path_beside(const std::string& target, const std::string& suffix) {
-  static std::atomic<unsigned> counter{0};
-  namespace fs = std::filesystem;
-  const fs::path t(target);
-  const std::string name = "." + t.filename().string() + ".tmp" + std::to_string(::getpid()) + "_" +
-                           std::to_string(counter.fetch_add(1)) + suffix;
-  return (t.parent_path() / name).string();
-}
-
-void move_into_place(const std::string& tmp, const std::string& target) {
-  std::error_code ec;
-  std::filesystem::rename(tmp, target, ec);
-  if (ec) {
-    std::error_code ignored;
-    std::filesystem::remove(tmp, ignored);
-    throw IOError(target + ": could not be moved into place: " + ec.message());
-  }
-}
-
 }  // namespace render_detail
 
 Points vertex_normals(const Points& V, const Faces& F) {
@@ -119,7 +101,6 @@ Points vertex_normals(const Points& V, const Faces& F) {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 // GL 2.0+ entry points, fetched from the OSMesa context rather than linked, so they cannot resolve
 // to another libGL loaded into the same process.
@@ -318,26 +299,20 @@ void flip_to_rgb(const std::vector<unsigned char>& rgba, int w, int h, std::vect
 
 // Writes top-down RGB rows as an 8-bit RGB PNG, through a temporary file renamed into place.
 void write_png_rgb(const std::string& path, const std::vector<unsigned char>& rgb, int w, int h) {
-  const std::string tmp = render_detail::temporary_path_beside(path);
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) throw IOError(path + ": cannot be written (" + std::strerror(errno) + ")");
-  png_image img;
-  std::memset(&img, 0, sizeof img);
-  img.version = PNG_IMAGE_VERSION;
-  img.width = static_cast<png_uint_32>(w);
-  img.height = static_cast<png_uint_32>(h);
-  img.format = PNG_FORMAT_RGB;
-  img.flags = PNG_IMAGE_FLAG_FAST;  // frames are intermediate: speed over size
-  int ok = png_image_write_to_stdio(&img, f, 0, rgb.data(), 0, nullptr);
-  const std::string message = img.message;
-  png_image_free(&img);
-  ok = (std::fclose(f) == 0) && ok;
-  if (!ok) {
-    std::error_code ec;
-    std::filesystem::remove(tmp, ec);
-    throw IOError(path + ": PNG write failed" + (message.empty() ? std::string(" (disk full?)") : ": " + message));
-  }
-  render_detail::move_into_place(tmp, path);
+  write_file_atomically(path, [&](std::FILE* f) {
+    png_image img;
+    std::memset(&img, 0, sizeof img);
+    img.version = PNG_IMAGE_VERSION;
+    img.width = static_cast<png_uint_32>(w);
+    img.height = static_cast<png_uint_32>(h);
+    img.format = PNG_FORMAT_RGB;
+    img.flags = PNG_IMAGE_FLAG_FAST;  // frames are intermediate: speed over size
+    const int ok = png_image_write_to_stdio(&img, f, 0, rgb.data(), 0, nullptr);
+    const std::string message = img.message;
+    png_image_free(&img);
+    if (!ok && !message.empty()) throw IOError(path + ": PNG write failed: " + message);
+    return ok != 0;
+  });
 }
 
 std::string frame_name(int k) {

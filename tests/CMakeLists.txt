@@ -23,6 +23,9 @@ sm_unit_test(test_conformance SOURCES test_conformance.cpp LIBS sm_solvers)
 sm_unit_test(test_backend_options SOURCES test_backend_options.cpp LIBS sm_solver_api)
 sm_unit_test(test_multilevel SOURCES test_multilevel.cpp LIBS sm_multilevel)
 
+# The feature stage (paper Section 5): concavity, regions, region graph, matching, landmarks and
+# the feature-guided map, each step alone.
+
 # Morph renderer (OSMesa frames, GIF, glTF); reads its outputs back with libpng and tinygltf.
 sm_unit_test(test_render SOURCES test_render.cpp LIBS sm_render PNG::PNG TinyGLTF::TinyGLTF)
 
@@ -32,6 +35,15 @@ sm_unit_test(test_overlay_cgal SOURCES test_overlay_cgal.cpp LIBS sm_overlay CGA
 if(SPHEREMORPH_SANITIZE)  # CGAL's arrangement iterators trip UBSan's vptr check (CGAL issue #9140: a false positive)
   target_compile_options(test_overlay_cgal PRIVATE -fno-sanitize=vptr)
 endif()
+
+# The layering of the includes (check_includes.cmake): nothing includes cli/, core/ nothing above it,
+# render/ nothing of solvers/, no back-end another back-end. The self-test makes sure the check still
+# catches each kind of forbidden include on small generated trees.
+add_test(NAME include_layering COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
+         -P ${CMAKE_CURRENT_SOURCE_DIR}/check_includes.cmake)
+add_test(NAME include_layering_self_test COMMAND ${CMAKE_COMMAND} -DSELF_TEST=ON
+         -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/include_check_self_test -P ${CMAKE_CURRENT_SOURCE_DIR}/check_includes.cmake)
+set_tests_properties(include_layering include_layering_self_test PROPERTIES LABELS unit)
 
 # Regression over ../shared/data/meshes (label "regression"; skipped with a message when absent).
 add_executable(test_regression test_regression.cpp)
@@ -60,4 +72,8 @@ if(SPHEREMORPH_BUILD_BENCHMARKS)
   target_compile_definitions(test_tools PRIVATE SM_TIME_PARAM="$<TARGET_FILE:sm_time_param>"
                              SM_BENCH_NEWTON="$<TARGET_FILE:bench_newton>" SM_BENCH_RENDER="$<TARGET_FILE:bench_render>")
   add_dependencies(test_tools sm_time_param bench_newton bench_render)
+  # sm_correspondence: ground-truth pairs, correspondence error, morph quality, refusals.
+  sm_unit_test(test_correspondence SOURCES test_correspondence.cpp LIBS sm_mesh nlohmann_json::nlohmann_json)
+  target_compile_definitions(test_correspondence PRIVATE SM_CORRESPONDENCE="$<TARGET_FILE:sm_correspondence>")
+  add_dependencies(test_correspondence sm_correspondence)
 endif()

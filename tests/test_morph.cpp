@@ -1,13 +1,19 @@
 // `spheremorph morph` as a user meets it: the outputs and their names, the merged meshes on both
-// shapes, the stats record, and the refusals (bad mesh, uncertified map, unusable DIR) that leave no
-// morph outputs behind.
+// shapes, the vertex correspondence files, the stats record, the refusals (bad mesh, uncertified
+// map, unusable DIR) that leave no morph outputs behind, and the removal of staging directories
+// that killed morphs left.
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
+#include <vector>
 
 #include "mesh_io.hpp"
 #include "shapes.hpp"
@@ -30,7 +36,8 @@ class Morph : public sm::testing::ProgramTest {
   }
   // No morph output (and no staging directory) in dir.
   static void expect_no_outputs(const fs::path& dir) {
-    for (const char* n : {"merged_a.obj", "merged_b.obj", "morph.glb", "frames", "morph.gif", "stats.json"})
+    for (const char* n :
+         {"merged_a.obj", "merged_b.obj", "a_on_b.csv", "b_on_a.csv", "morph.glb", "frames", "morph.gif", "stats.json"})
       EXPECT_FALSE(fs::exists(dir / n)) << (dir / n);
     if (!fs::is_directory(dir)) return;
     for (const auto& e : fs::directory_iterator(dir)) {
@@ -39,11 +46,46 @@ class Morph : public sm::testing::ProgramTest {
   }
 };
 
+// One correspondence file: the header, a row per vertex of src (in its order) naming a face of dst
+// and coordinates in [0, 1] summing to 1 that, applied to that face's corners on dst, give the
+// position merged (merged_b.obj for A on B, merged_a.obj for B on A) has for the vertex (merged row
+// offset + i).
+void check_correspondence_file(const std::string& path, const TriMesh& src, const TriMesh& dst, const TriMesh& merged,
+                               int offset) {
+  std::ifstream in(path);
+  ASSERT_TRUE(in) << path;
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line)) << path;
+  EXPECT_EQ(line, "vertex,face,u,v,w") << path;
+  const double tol = 1e-12 * (dst.V.colwise().maxCoeff() - dst.V.colwise().minCoeff()).norm();
+  int rows = 0;
+  while (std::getline(in, line)) {
+    std::istringstream row(line);
+    std::vector<std::string> field;
+    for (std::string x; std::getline(row, x, ',');) field.push_back(x);
+    ASSERT_EQ(field.size(), 5u) << path << ": " << line;
+    const int vertex = std::stoi(field[0]), face = std::stoi(field[1]);
+    ASSERT_EQ(vertex, rows) << path << ": vertices in the source mesh's order";
+    ASSERT_TRUE(face >= 0 && face < dst.num_faces()) << path << ": " << line;
+    const double w[3] = {std::stod(field[2]), std::stod(field[3]), std::stod(field[4])};
+    Eigen::RowVector3d pos = Eigen::RowVector3d::Zero();
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_GE(w[k], -1e-12) << path << ": " << line;
+      EXPECT_LE(w[k], 1 + 1e-12) << path << ": " << line;
+      pos += w[k] * dst.V.row(dst.F(face, k));
+    }
+    EXPECT_NEAR(w[0] + w[1] + w[2], 1.0, 1e-12) << path << ": " << line;
+    EXPECT_LE((pos - merged.V.row(offset + vertex)).norm(), tol) << path << ": " << line;
+    ++rows;
+  }
+  EXPECT_EQ(rows, src.num_vertices()) << path;
+}
+
 TEST_F(Morph, WritesEveryOutputWithConsistentMergedMeshes) {
   const std::string out = p("out");
   ASSERT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + out +
                 " --solver newton --frames 4 --size 48x40 -q"), 0) << out_;
-  for (const char* n : {"merged_a.obj", "merged_b.obj", "morph.glb", "morph.gif", "stats.json"})
+  for (const char* n : {"merged_a.obj", "merged_b.obj", "a_on_b.csv", "b_on_a.csv", "morph.glb", "morph.gif", "stats.json"})
     EXPECT_TRUE(fs::exists(fs::path(out) / n)) << n;
   for (int k = 0; k < 4; ++k) {
     char name[32];
@@ -77,6 +119,30 @@ TEST_F(Morph, WritesEveryOutputWithConsistentMergedMeshes) {
   EXPECT_EQ(j["merged"]["degeneracy_rotation_rad"], 0.0);
   // A's vertices come first in the merged mesh, at A's positions exactly.
   for (int i = 0; i < a.num_vertices(); ++i) ASSERT_EQ(ma.V.row(i), a.V.row(i)) << i;
+
+  // The correspondence, on the meshes as morph used them (checked: faces re-oriented where needed).
+  const TriMesh ca = load_and_check_mesh(p("a.off")).mesh, cb = load_and_check_mesh(p("b.obj")).mesh;
+  check_correspondence_file(out + "/a_on_b.csv", ca, cb, mb, 0);
+  check_correspondence_file(out + "/b_on_a.csv", cb, ca, ma, ca.num_vertices());
+}
+
+TEST_F(Morph, RemovesTheStagingDirectoriesOfMorphsThatNoLongerRun) {
+  // A morph killed with SIGKILL leaves .morph-staging-PID behind; the next morph into DIR removes
+  // it when no process has that pid, and leaves those of live processes (this test's own) alone.
+  if (::kill(999999, 0) == 0 || errno != ESRCH) GTEST_SKIP() << "pid 999999 is in use here";
+  const fs::path out = p("out");
+  const fs::path dead = out / ".morph-staging-999999", live = out / (".morph-staging-" + std::to_string(::getpid()));
+  const fs::path other = out / ".morph-staging-x1";  // not a pid: not ours to judge
+  for (const fs::path& d : {dead, live, other}) {
+    fs::create_directories(d);
+    std::ofstream(d / "merged_a.obj") << "v 0 0 0\n";
+  }
+  ASSERT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + out.string() + " --solver newton --no-render -q"), 0)
+      << out_;
+  EXPECT_FALSE(fs::exists(dead));
+  EXPECT_TRUE(fs::exists(live / "merged_a.obj"));
+  EXPECT_TRUE(fs::exists(other / "merged_a.obj"));
+  EXPECT_TRUE(fs::exists(out / "stats.json"));
 }
 
 TEST_F(Morph, PrecomputedMapsAreUsedAndUncertifiedOnesRefused) {

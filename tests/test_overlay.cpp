@@ -52,6 +52,38 @@ std::pair<double, double> off_triangle(const Vec3& x, const Vec3& a, const Vec3&
 double diameter(const Points& V) { return (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm(); }
 
 /// Every property the overlay promises, checked against the inputs (sa, sb as given to the overlay).
+// The vertex correspondence of one side: every vertex of the source mesh (sphere points s_src) lies
+// strictly inside the spherical triangle of its face of the destination mesh dst (sphere points
+// s_dst, in the overlay's frame), its coordinates are in [0, 1] and sum to 1, and applied to that
+// face's corners on dst they give the merged position of the vertex (merged row offset + i).
+void check_correspondence(const std::vector<int>& face, const Points& bary, const Points& s_src, const TriMesh& dst,
+                          const Points& s_dst, const Points& merged, int offset, const char* what) {
+  const int n = static_cast<int>(s_src.rows());
+  ASSERT_EQ(static_cast<int>(face.size()), n) << what;
+  ASSERT_EQ(bary.rows(), n) << what;
+  const double tol = 1e-12 * diameter(dst.V);
+  double worst_pos = 0, worst_sum = 0, lowest = 1, highest = 0;
+  int outside = 0;
+  for (int i = 0; i < n; ++i) {
+    const int f = face[i];
+    ASSERT_TRUE(f >= 0 && f < dst.num_faces()) << what << " vertex " << i << ": face " << f;
+    const Vec3 x = row(s_src, i), d0 = row(s_dst, dst.F(f, 0)), d1 = row(s_dst, dst.F(f, 1)), d2 = row(s_dst, dst.F(f, 2));
+    if (!(orientation_sign(d0, d1, x) > 0 && orientation_sign(d1, d2, x) > 0 && orientation_sign(d2, d0, x) > 0))
+      ++outside;
+    Vec3 p = Vec3::Zero();
+    for (int k = 0; k < 3; ++k) p += bary(i, k) * row(dst.V, dst.F(f, k));
+    worst_pos = std::max(worst_pos, (p - row(merged, offset + i)).norm());
+    worst_sum = std::max(worst_sum, std::abs(bary.row(i).sum() - 1));
+    lowest = std::min(lowest, bary.row(i).minCoeff());
+    highest = std::max(highest, bary.row(i).maxCoeff());
+  }
+  EXPECT_EQ(outside, 0) << what;
+  EXPECT_LE(worst_pos, tol) << what;
+  EXPECT_LE(worst_sum, 1e-12) << what;
+  EXPECT_GE(lowest, -1e-12) << what;
+  EXPECT_LE(highest, 1 + 1e-12) << what;
+}
+
 void check_overlay(const TriMesh& a, const Points& sa, const TriMesh& b, const Points& sb, const OverlayResult& r) {
   const int nA = a.num_vertices(), nB = b.num_vertices(), K = r.num_intersections;
   const int V = nA + nB + K;
@@ -163,6 +195,8 @@ void check_overlay(const TriMesh& a, const Points& sa, const TriMesh& b, const P
   EXPECT_LE(worst_plane_b, tol_b);
   EXPECT_GE(worst_bary_a, -1e-12);
   EXPECT_GE(worst_bary_b, -1e-12);
+  check_correspondence(r.a_in_b_face, r.a_in_b_bary, sa, b, sb_frame, r.on_b.V, 0, "A on B");
+  check_correspondence(r.b_in_a_face, r.b_in_a_bary, sb_frame, a, sa, r.on_a.V, nA, "B on A");
 }
 
 const Eigen::Matrix3d kGeneric = rotation(0.7, Vec3(0.3, -0.5, 0.8));

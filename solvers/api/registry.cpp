@@ -3,6 +3,7 @@
 
 #include "backend_options.hpp"
 #include "solver.hpp"
+#include "timing.hpp"
 #ifdef SM_HAVE_IPOPT
 #include "ipopt_backend.hpp"
 #endif
@@ -36,10 +37,50 @@ class NoneBackend : public Backend {
     s.initial_objective = problem.objective(start.data());
     s.solver_objective = s.initial_objective;
     finalize_end_state(problem, start, nullptr, nullptr, options, s);
-    s.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    s.time_s = seconds_since(t0);
     return s;
   }
 };
+
+// Refuses a problem with rows the back-end does not state (it would solve another problem and
+// call the result converged).
+class CapabilityGuard : public Backend {
+ public:
+  explicit CapabilityGuard(std::unique_ptr<Backend> inner) : inner_(std::move(inner)), info_(inner_->info()) {}
+  BackendInfo info() const override { return info_; }
+  SolverSummary solve(const SphereProblem& problem, const Points& start, const SolverOptions& options) override {
+    if (!problem.has_edge_constraints() || info_.edge_constraints) return inner_->solve(problem, start, options);
+    SolverSummary s;
+    s.backend = info_.name;
+    s.status = SolveStatus::Failed;
+    s.native_status = "unsupported_problem";
+    s.message = info_.name + " does not state edge constraints (eq. 13); use a back-end that does (ipopt)";
+    s.initial_objective = s.solver_objective = problem.objective(start.data());
+    finalize_end_state(problem, start, nullptr, nullptr, options, s);
+    return s;
+  }
+
+ private:
+  std::unique_ptr<Backend> inner_;
+  BackendInfo info_;
+};
+
+std::unique_ptr<Backend> create_unguarded(const std::string& name) {
+  if (name == "none") return std::make_unique<NoneBackend>();
+#ifdef SM_HAVE_IPOPT
+  if (name == "ipopt") return make_ipopt_backend();
+#endif
+#ifdef SM_HAVE_NEWTON
+  if (name == "newton") return make_newton_backend();
+#endif
+#ifdef SM_HAVE_NLOPT
+  if (name == "nlopt") return make_nlopt_backend();
+#endif
+#ifdef SM_HAVE_CERES
+  if (name == "ceres") return make_ceres_backend();
+#endif
+  return nullptr;
+}
 
 }  // namespace
 
@@ -62,20 +103,9 @@ std::vector<BackendInfo> available_backends() {
 }
 
 std::unique_ptr<Backend> create_backend(const std::string& name) {
-  if (name == "none") return std::make_unique<NoneBackend>();
-#ifdef SM_HAVE_IPOPT
-  if (name == "ipopt") return make_ipopt_backend();
-#endif
-#ifdef SM_HAVE_NEWTON
-  if (name == "newton") return make_newton_backend();
-#endif
-#ifdef SM_HAVE_NLOPT
-  if (name == "nlopt") return make_nlopt_backend();
-#endif
-#ifdef SM_HAVE_CERES
-  if (name == "ceres") return make_ceres_backend();
-#endif
-  return nullptr;
+  auto backend = create_unguarded(name);
+  if (!backend) return nullptr;
+  return std::make_unique<CapabilityGuard>(std::move(backend));
 }
 
 }  // namespace sm

@@ -82,6 +82,7 @@ struct BackendInfo {
   bool sparse = false;
   bool handles_equalities = false;     ///< sphere constraints as constraints (vs. a manifold)
   bool feasible_iterates = false;      ///< every iterate is a valid map
+  bool edge_constraints = false;       ///< states SphereProblem's edge rows (eq. 13); others refuse such a problem
 };
 
 class Backend {

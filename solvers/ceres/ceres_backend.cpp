@@ -56,6 +56,7 @@
 #include <thread>
 
 #include "backend_options.hpp"
+#include "timing.hpp"
 
 namespace sm {
 namespace {
@@ -206,7 +207,7 @@ class Callback final : public ceres::IterationCallback {
   }
   bool time_hit() const { return time_hit_; }
   double last_radius() const { return radius_; }
-  double elapsed() const { return std::chrono::duration<double>(Clock::now() - t0_).count(); }
+  double elapsed() const { return seconds_since(t0_); }
 
  private:
   const SphereProblem& p_;
@@ -233,7 +234,7 @@ class CeresBackend : public Backend {
     if (start.rows() != n) throw std::invalid_argument("ceres: start has the wrong number of rows");
     sum.initial_objective = problem.objective(start.data());
     const Config c = parse_config(problem, options, sum.initial_objective, sum.options_used);
-    auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - t0).count(); };
+    auto elapsed = [&] { return seconds_since(t0); };
 
     const Points X0 = normalized_rows(start);
     const Certificate c0 = certify_sphere_map(problem.faces(), X0, options.certificate);

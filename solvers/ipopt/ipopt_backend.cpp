@@ -191,7 +191,13 @@ class SphereTNLP : public Ipopt::TNLP {
     double viol = 0;
     const int nv = p_.num_vertices();
     for (int i = 0; i < nv; ++i) viol = std::max(viol, std::abs(g[i] - 1.0));
-    for (int r = nv; r < p_.num_constraints(); ++r) viol = std::max(viol, p_.eps_fraction() - g[r]);
+    const int no = nv + p_.num_orientation_constraints();
+    for (int r = nv; r < no; ++r) viol = std::max(viol, p_.eps_fraction() - g[r]);
+    if (p_.has_edge_constraints()) {  // distance outside each edge row's band
+      std::vector<double> lo(p_.num_constraints()), hi(p_.num_constraints());
+      p_.constraint_bounds(lo.data(), hi.data(), 2e19);
+      for (int r = no; r < p_.num_constraints(); ++r) viol = std::max({viol, lo[r] - g[r], g[r] - hi[r]});
+    }
     sum_.final_constraint_violation = viol;
   }
 
@@ -298,7 +304,8 @@ class IpoptBackend : public Backend {
 }  // namespace
 
 BackendInfo ipopt_backend_info() {
-  return {"ipopt", "Ipopt interior point (MUMPS), exact Hessian; the paper's solver", true, true, true, false};
+  return {"ipopt", "Ipopt interior point (MUMPS), exact Hessian; the paper's solver", true, true, true, false,
+          true};
 }
 
 std::unique_ptr<Backend> make_ipopt_backend() { return std::make_unique<IpoptBackend>(); }

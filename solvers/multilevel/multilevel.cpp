@@ -18,6 +18,7 @@
 #include "certificate.hpp"
 #include "decimate.hpp"
 #include "solver.hpp"
+#include "timing.hpp"
 
 namespace sm {
 namespace {
@@ -25,8 +26,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using Vec3 = Eigen::Vector3d;
 using Tri = std::array<int, 3>;
-
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 // The progressive mesh of a collapse sequence: the faces of the input with their vertices mapped
 // through the collapses done so far. undo(i) re-creates the state before collapse i.

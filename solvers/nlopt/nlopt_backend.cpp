@@ -78,6 +78,7 @@
 #include <stdexcept>
 
 #include "backend_options.hpp"
+#include "timing.hpp"
 
 namespace sm {
 namespace {
@@ -216,7 +217,7 @@ struct Run {
     ++sum.iterations;
     ++sum.objective_evaluations;
   }
-  double elapsed() const { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+  double elapsed() const { return seconds_since(t0); }
   void record(double f, double viol) {
     IterationRecord r;
     r.iteration = sum.iterations;
@@ -680,7 +681,7 @@ class NloptBackend : public Backend {
       sum.message += std::string("; returned: ") + to_string(sum.end_state) +
                      (x.empty() ? " (better than NLopt's last outer iterate)" : " (the final point is not a valid map)");
     }
-    sum.time_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    sum.time_s = seconds_since(t0);
     return sum;
   }
 };

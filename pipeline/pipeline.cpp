@@ -12,6 +12,7 @@
 #include "errors.hpp"
 #include "multilevel.hpp"
 #include "revision.hpp"
+#include "timing.hpp"
 
 #ifndef SM_IPOPT_VERSION
 #define SM_IPOPT_VERSION "none"
@@ -20,7 +21,6 @@
 namespace sm {
 namespace {
 using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 std::string cpu_model() {
   std::ifstream in("/proc/cpuinfo");
@@ -86,7 +86,7 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& req) {
   } else {
     run.init = compute_start(mesh, run.target, req.init, init_options, req.eps_fraction);
   }
-  run.time_init_s = since(t0);
+  run.time_init_s = seconds_since(t0);
   const auto t1 = Clock::now();
   if (!run.init.success) {
     run.solve.backend = req.solver;
@@ -101,8 +101,8 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& req) {
   } else {
     run.solve = backend->solve(problem, run.init.X, req.solver_options);
   }
-  run.time_solve_s = since(t1);
-  run.time_total_s = since(t0);
+  run.time_solve_s = seconds_since(t1);
+  run.time_total_s = seconds_since(t0);
   run.valid = run.solve.end_state != EndState::Invalid && run.solve.certificate.valid;
   return run;
 }
@@ -190,28 +190,6 @@ nlohmann::json param_stats(const LoadedMesh& in, const std::string& input_path, 
   j["trace"] = trace;
   j["identity"] = run_identity();
   return j;
-}
-
-void write_text_file(const std::string& path, const std::string& text) {
-  namespace fs = std::filesystem;
-  const fs::path target(path);
-  const fs::path tmp = target.string() + ".tmp" + std::to_string(::getpid());
-  std::error_code ec;
-  {
-    std::ofstream out(tmp);
-    if (out) out << text;
-    if (out) out.close();  // the last buffer is written here: a full disk shows now, not after the rename
-    if (!out) {
-      out.close();
-      fs::remove(tmp, ec);
-      throw IOError(path + ": cannot be written");
-    }
-  }
-  fs::rename(tmp, target, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw IOError(path + ": cannot be moved into place");
-  }
 }
 
 void write_json_file(const std::string& path, const nlohmann::json& j) {

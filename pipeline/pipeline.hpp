@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "atomic_file.hpp"  // write_text_file: the run records' writers use it with write_json_file
 #include "init_maps.hpp"
 #include "solver.hpp"
 #include "topology.hpp"
@@ -54,10 +55,6 @@ nlohmann::json certificate_json(const Certificate& c);
 
 /// Machine and revision identity recorded with every result.
 nlohmann::json run_identity();
-
-/// Writes text to a temporary file beside path, then renames it into place, so that a failed
-/// write leaves an existing file as it was and a reader never sees half a file. Throws IOError.
-void write_text_file(const std::string& path, const std::string& text);
 
 /// write_text_file of the JSON (2-space indent; invalid UTF-8 replaced). Throws IOError.
 void write_json_file(const std::string& path, const nlohmann::json& j);

@@ -1,15 +1,18 @@
 #pragma once
 // The morph pipeline (paper Section 4, Figure 2): certified spherical maps of two meshes, their
 // overlay (merged topology with positions on both shapes), and the outputs a user watches or opens
-// elsewhere: merged_a.obj / merged_b.obj, morph.glb (one morph target), frames/frame_NNNN.png
-// rendered headless by the shared GLSL program, morph.gif, and stats.json.
+// elsewhere: merged_a.obj / merged_b.obj, the vertex correspondence a_on_b.csv / b_on_a.csv,
+// morph.glb (one morph target), frames/frame_NNNN.png rendered headless by the shared GLSL program,
+// morph.gif, and stats.json.
 //
 // Output discipline: everything is written into a staging directory inside DIR first and moved into
 // place only when all of it succeeded, stats.json last (its presence marks a complete morph); on any
-// failure the staging directory is removed and DIR holds no new or stale morph outputs.
+// failure the staging directory is removed and DIR holds no new or stale morph outputs. The staging
+// directories of morphs killed before they could remove theirs are removed by the next morph into DIR.
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "feature_stage.hpp"
 #include "overlay.hpp"
 #include "pipeline.hpp"
 #include "render.hpp"
@@ -23,6 +26,7 @@ struct MorphRequest {
   RenderOptions render;
   bool render_frames = true;       ///< frames/ (and the GIF) through OSMesa
   bool make_gif = true;            ///< morph.gif from the frames (ImageMagick)
+  FeatureRequest features;         ///< feature pairs and the guided re-optimization of B's map (default: none)
 };
 
 /// One side of the morph: the checked mesh and its certified spherical map.
@@ -41,6 +45,8 @@ struct MorphRun {
   MorphSide a, b;
   OverlayResult overlay;
   RenderStats render;
+  FeatureStageRun features;        ///< the feature stage (B's map above is its result when enabled)
+  double time_features_s = 0;
   double time_overlay_s = 0, time_export_s = 0, time_render_s = 0, time_total_s = 0;
   std::vector<std::string> warnings;  ///< e.g. a map from a solve that stopped at a limit
 };
@@ -48,6 +54,13 @@ struct MorphRun {
 /// Reads a spherical map file for a checked mesh: same vertex count and the same faces (the file as
 /// written by `spheremorph param -o`). Throws InputError naming the file and the mismatch.
 Points read_sphere_map(const std::string& sphere_path, const TriMesh& mesh, const std::string& mesh_path);
+
+/// Loads and checks a mesh (no map yet). Throws InputError.
+MorphSide load_morph_side(const std::string& mesh_path);
+
+/// Gives a loaded side its certified map: read from sphere_path, or computed by run_param.
+/// Throws InputError (map file not matching or not certified) or SolveError (no valid map).
+void map_morph_side(MorphSide& side, const std::string& sphere_path, const ParamRequest& param);
 
 /// Loads and checks a mesh and gives it a certified map (from the file, or by run_param).
 /// Throws InputError (bad mesh, map file not matching or not certified) or SolveError (no valid map).

@@ -1,24 +1,32 @@
 #include "morph.hpp"
 
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <vector>
 
+#include "atomic_file.hpp"
 #include "errors.hpp"
 #include "mesh_io.hpp"
+#include "timing.hpp"
 
 namespace sm {
 namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 // The names run_morph writes (stats.json last: it marks a complete morph).
-const char* const kOutputs[] = {"merged_a.obj", "merged_b.obj", "morph.glb", "frames", "morph.gif"};
+const char* const kOutputs[] = {"merged_a.obj", "merged_b.obj", "a_on_b.csv", "b_on_a.csv",
+                                "morph.glb",    "frames",       "morph.gif"};
 const char* const kStats = "stats.json";
+const char* const kStagingPrefix = ".morph-staging-";
 
 nlohmann::json side_json(const MorphSide& s) {
   nlohmann::json j = {{"input", s.path},
@@ -42,7 +50,7 @@ nlohmann::json side_json(const MorphSide& s) {
 // Staging directory inside dir; removed on destruction unless committed.
 class Staging {
  public:
-  explicit Staging(const fs::path& dir) : dir_(dir), path_(dir / (".morph-staging-" + std::to_string(::getpid()))) {
+  explicit Staging(const fs::path& dir) : dir_(dir), path_(dir / (kStagingPrefix + std::to_string(::getpid()))) {
     std::error_code ec;
     fs::remove_all(path_, ec);
     if (!fs::create_directory(path_, ec) || ec) throw IOError(dir.string() + ": cannot create a staging directory in it");
@@ -69,9 +77,7 @@ class Staging {
   }
   void move_in(const char* name) {
     if (!fs::exists(path_ / name)) return;
-    std::error_code ec;
-    fs::rename(path_ / name, dir_ / name, ec);
-    if (ec) throw IOError((dir_ / name).string() + ": cannot be moved into place: " + ec.message());
+    move_into_place((path_ / name).string(), (dir_ / name).string());
   }
   fs::path dir_, path_;
 };
@@ -90,6 +96,42 @@ bool prepare_output_dir(fs::path dir) {
   }
   if (::access(dir.c_str(), W_OK) != 0) throw IOError(dir.string() + ": is not writable");
   return false;
+}
+
+// Removes the staging directories in dir of morphs that no longer run: one killed (SIGKILL, a
+// crash) could not remove its own, and nothing else ever would. A directory is removed only when
+// its name is the prefix and a pid, and that pid is not ours and names no process (kill(pid, 0)
+// fails with ESRCH; EPERM means another user's live process). Best effort: a failure is ignored.
+void remove_abandoned_staging(const fs::path& dir) {
+  std::error_code ec;
+  const std::string prefix = kStagingPrefix;
+  std::vector<fs::path> abandoned;  // removed after the listing, not while it is read
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.size() <= prefix.size() || name.compare(0, prefix.size(), prefix) != 0) continue;
+    const std::string digits = name.substr(prefix.size());
+    if (digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+    const long pid = std::strtol(digits.c_str(), nullptr, 10);
+    if (pid <= 0 || pid == static_cast<long>(::getpid())) continue;
+    std::error_code ignored;
+    if (::kill(static_cast<pid_t>(pid), 0) == -1 && errno == ESRCH && it->is_directory(ignored))
+      abandoned.push_back(it->path());
+  }
+  for (const fs::path& p : abandoned) fs::remove_all(p, ec);
+}
+
+// Writes a vertex correspondence: per vertex of one mesh (in its order), the face of the other mesh
+// containing its image and the barycentric coordinates for that face's corners F(face, 0..2),
+// 17 significant digits (they read back bit-exact).
+void write_correspondence(const std::string& path, const std::vector<int>& face, const Points& bary) {
+  write_file_atomically(path, [&](std::FILE* f) {
+    bool ok = std::fputs("vertex,face,u,v,w\n", f) >= 0;
+    for (size_t i = 0; i < face.size() && ok; ++i) {
+      const Eigen::Index r = static_cast<Eigen::Index>(i);
+      ok = std::fprintf(f, "%zu,%d,%.17g,%.17g,%.17g\n", i, face[i], bary(r, 0), bary(r, 1), bary(r, 2)) > 0;
+    }
+    return ok;
+  });
 }
 
 // Removes a directory this run created if the run fails before putting anything in it.
@@ -114,12 +156,17 @@ Points read_sphere_map(const std::string& sphere_path, const TriMesh& mesh, cons
   return s.V;
 }
 
-MorphSide prepare_morph_side(const std::string& mesh_path, const std::string& sphere_path, const ParamRequest& param) {
+MorphSide load_morph_side(const std::string& mesh_path) {
   MorphSide side;
   side.path = mesh_path;
   const auto t0 = Clock::now();
   side.input = load_and_check_mesh(mesh_path);
-  side.time_load_s = since(t0);
+  side.time_load_s = seconds_since(t0);
+  return side;
+}
+
+void map_morph_side(MorphSide& side, const std::string& sphere_path, const ParamRequest& param) {
+  const std::string& mesh_path = side.path;
   const auto t1 = Clock::now();
   if (!sphere_path.empty()) {
     side.source = sphere_path;
@@ -138,7 +185,12 @@ MorphSide prepare_morph_side(const std::string& mesh_path, const std::string& sp
     side.sphere = side.run.solve.X;
     side.certificate = side.run.solve.certificate;
   }
-  side.time_map_s = since(t1);
+  side.time_map_s = seconds_since(t1);
+}
+
+MorphSide prepare_morph_side(const std::string& mesh_path, const std::string& sphere_path, const ParamRequest& param) {
+  MorphSide side = load_morph_side(mesh_path);
+  map_morph_side(side, sphere_path, param);
   return side;
 }
 
@@ -153,14 +205,44 @@ MorphRun run_morph(const std::string& path_a, const std::string& path_b, const s
     check_backend_options(*backend, req.param.solver_options);
   }
   RemoveIfLeftEmpty guard{dir, prepare_output_dir(dir)};  // refuse an unusable DIR before any expensive work
+  remove_abandoned_staging(dir);
 
   MorphRun run;
-  run.a = prepare_morph_side(path_a, req.sphere_a, req.param);
-  run.b = prepare_morph_side(path_b, req.sphere_b, req.param);
+  run.a = load_morph_side(path_a);
+  run.b = load_morph_side(path_b);
+  std::vector<features::Landmark> landmarks;
+  const FeatureRequest& fr = req.features;
+  if (fr.source == FeatureSource::Landmarks || fr.source == FeatureSource::Both) {
+    if (fr.landmarks_path.empty()) throw std::invalid_argument("--features " + std::string(to_string(fr.source)) + " needs --landmarks FILE");
+    try {  // a bad landmark file is a usage error, found before any map is computed
+      landmarks = features::read_landmarks(fr.landmarks_path, run.a.input.mesh.num_vertices(), run.b.input.mesh.num_vertices(),
+                                           fr.source == FeatureSource::Landmarks ? min_pairs(fr.guided.mode) : 1);
+    } catch (const InputError& e) {
+      throw std::invalid_argument(e.what());
+    }
+  }
+  map_morph_side(run.a, req.sphere_a, req.param);
+  map_morph_side(run.b, req.sphere_b, req.param);
   for (const MorphSide* s : {&run.a, &run.b})
     if (s->has_run && !s->run.succeeded())
       run.warnings.push_back(s->path + ": the solver stopped before convergence (" + to_string(s->run.solve.status) +
                              "); its certified-valid " + to_string(s->run.solve.end_state) + " is used");
+
+  if (fr.source != FeatureSource::None) {
+    const auto tf = Clock::now();
+    run.features = run_feature_stage(run.a.input.mesh, run.a.sphere, run.b.input.mesh, run.b.sphere, fr, landmarks);
+    if (run.features.enabled) {
+      run.b.sphere = run.features.guided.sphere;
+      run.b.certificate = run.features.guided.certificate;
+      const SolverSummary& gs = run.features.guided.solve;
+      if (run.features.guided.solved && gs.status != SolveStatus::Converged && gs.status != SolveStatus::Acceptable)
+        run.warnings.push_back("the feature-guided solve stopped before convergence (" + std::string(to_string(gs.status)) +
+                               "); its certified-valid " + to_string(gs.end_state) + " is used");
+    } else if (!run.features.note.empty()) {
+      run.warnings.push_back(run.features.note);
+    }
+    run.time_features_s = seconds_since(tf);
+  }
 
   const auto t1 = Clock::now();
   try {
@@ -170,15 +252,17 @@ MorphRun run_morph(const std::string& path_a, const std::string& path_b, const s
   } catch (const std::runtime_error& e) {  // degeneracies not resolved within the retries
     throw SolveError(path_a + " and " + path_b + ": no overlay of the two maps: " + e.what());
   }
-  run.time_overlay_s = since(t1);
+  run.time_overlay_s = seconds_since(t1);
 
   Staging staging(dir);
   const auto t2 = Clock::now();
   const fs::path& st = staging.path();
   write_mesh((st / "merged_a.obj").string(), run.overlay.on_a);
   write_mesh((st / "merged_b.obj").string(), run.overlay.on_b);
+  write_correspondence((st / "a_on_b.csv").string(), run.overlay.a_in_b_face, run.overlay.a_in_b_bary);
+  write_correspondence((st / "b_on_a.csv").string(), run.overlay.b_in_a_face, run.overlay.b_in_a_bary);
   write_morph_glb((st / "morph.glb").string(), run.overlay.on_a.F, run.overlay.on_a.V, run.overlay.on_b.V);
-  run.time_export_s = since(t2);
+  run.time_export_s = seconds_since(t2);
   if (req.render_frames) {
     const auto t3 = Clock::now();
     std::error_code ec;
@@ -187,9 +271,9 @@ MorphRun run_morph(const std::string& path_a, const std::string& path_b, const s
     run.render = render_morph_frames(run.overlay.on_a.F, run.overlay.on_a.V, run.overlay.on_b.V,
                                      (st / "frames").string(), req.render);
     if (req.make_gif) make_gif((st / "frames").string(), (st / "morph.gif").string());
-    run.time_render_s = since(t3);
+    run.time_render_s = seconds_since(t3);
   }
-  run.time_total_s = since(t0);
+  run.time_total_s = seconds_since(t0);
   write_json_file((st / kStats).string(), morph_stats(run, req));
   staging.commit();
   return run;
@@ -210,6 +294,7 @@ nlohmann::json morph_stats(const MorphRun& run, const MorphRequest& req) {
                   std::acos(std::clamp((o.rotation_b.trace() - 1) / 2, -1.0, 1.0))}};
   j["times_s"] = {{"load", run.a.time_load_s + run.b.time_load_s},
                   {"maps", run.a.time_map_s + run.b.time_map_s},
+                  {"features", run.time_features_s},
                   {"overlay", run.time_overlay_s},
                   {"overlay_locate", o.time_locate_s},
                   {"overlay_trace", o.time_trace_s},
@@ -231,6 +316,7 @@ nlohmann::json morph_stats(const MorphRun& run, const MorphRequest& req) {
                 {"solver", req.param.solver},
                 {"constraint_mode", to_string(req.param.constraints)},
                 {"eps_fraction", req.param.eps_fraction}};
+  j["features"] = feature_stage_json(run.features, req.features);
   j["warnings"] = run.warnings;
   j["identity"] = run_identity();
   return j;
