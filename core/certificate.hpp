@@ -1,5 +1,6 @@
 #pragma once
-// Exact validity certificate of a spherical map (see NOTES: "what bijective means here").
+// Exact validity certificate of a spherical map (see docs/method.md, "The certificate": what
+// bijective means here).
 //
 // A map X (one point per vertex) of a closed genus-0 triangle mesh is certified valid when
 //  1. every face is positively oriented: sign(det(x_a, x_b, x_c)) > 0, decided by an exact

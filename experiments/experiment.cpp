@@ -56,6 +56,8 @@
 //
 // Exit codes: 0 done; 1 usage error; 2 bad declaration or records; 3 the data folder is missing;
 // 4 an output cannot be written.
+#include "feature_pairs.hpp"
+
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -100,6 +102,8 @@ const char* kUsage =
     "usage: sm_experiment FILE.json [--shard I/N] [--out DIR] [--time-limit S] [--skip-existing] [--list | --check]\n"
     "       sm_experiment merge DIR... --csv OUT.csv [--md OUT.md] [--fit] [--plot OUT.png] [--title T]\n"
     "                               [--constraints per-face|paper]\n"
+    "       sm_experiment pairs FILE.json [--out DIR] [--skip-existing] [--check]   (feature pairs, Table 3)\n"
+    "       sm_experiment merge-pairs DIR... --csv OUT.csv [--md OUT.md]\n"
     "  --shard I/N      run every N-th run of the matrix, starting at index I (0 <= I < N)\n"
     "  --out DIR        records go to DIR/<name>/ (default: the source tree's results/experiments,\n"
     "                   " SM_SOURCE_DIR "/results/experiments)\n"
@@ -1212,5 +1216,7 @@ int merge(int argc, char** argv) {
 
 int main(int argc, char** argv) {
   if (argc >= 2 && std::string(argv[1]) == "merge") return merge(argc, argv);
+  if (argc >= 2 && std::string(argv[1]) == "pairs") return run_feature_pairs(argc, argv);
+  if (argc >= 2 && std::string(argv[1]) == "merge-pairs") return merge_feature_pairs(argc, argv);
   return run_declaration(argc, argv);
 }

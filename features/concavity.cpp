@@ -2,6 +2,7 @@
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Surface_mesh.h>
+#include <CGAL/boost/graph/helpers.h>
 #include <CGAL/convex_hull_3.h>
 
 #include <algorithm>
@@ -30,7 +31,8 @@ ConcavityResult concavity_intensity(const TriMesh& mesh) {
   for (int i = 0; i < n; ++i) pts.emplace_back(mesh.V(i, 0), mesh.V(i, 1), mesh.V(i, 2));
   Hull hull;
   CGAL::convex_hull_3(pts.begin(), pts.end(), hull);
-  if (hull.number_of_faces() < 4 || !(r.scale > 0))
+  // Coplanar points give a triangulated polygon (open, hull vertices - 2 faces), not a closed hull.
+  if (hull.number_of_faces() < 4 || !CGAL::is_closed(hull) || !(r.scale > 0))
     throw InputError("concavity intensity: the mesh's points span no volume (no 3D convex hull)");
   r.hull_vertices = static_cast<int>(hull.number_of_vertices());
   r.hull_facets = static_cast<int>(hull.number_of_faces());

@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -92,7 +93,7 @@ std::vector<Landmark> read_landmarks(const std::string& path, int na, int nb, in
   int lineno = 0;
   auto fail = [&](const std::string& what) { throw InputError(path + ":" + std::to_string(lineno) + ": " + what); };
   auto parse_index = [&](const std::string& tok, int count, const char* mesh) {
-    if (tok.empty() || tok.size() > 10 || !std::all_of(tok.begin(), tok.end(), ::isdigit))
+    if (tok.empty() || tok.size() > 10 || !std::all_of(tok.begin(), tok.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)) != 0; }))
       fail("'" + tok.substr(0, 40) + "' is not a vertex index (a non-negative integer)");
     const long v = std::stol(tok);
     if (v >= count)

@@ -45,7 +45,7 @@ struct GuidedOptions {
   std::string backend;                ///< empty: newton for elastic, ipopt for paper
   double eps_fraction = 1e-3;         ///< orientation bound, as for param
   double landmark_weight = 10;        ///< elastic: weight of a pair's pull relative to a vertex's target
-  double edge_band = 1e-3;            ///< paper: |v_i . v_j - c| <= edge_band * (1 - c)
+  double edge_band = 1e-2;            ///< paper: |v_i . v_j - c| <= edge_band * (1 - c) (Ipopt: 3000 iterations without convergence at 1e-3 on a 440-V pair, 50 at 1e-2)
   SolverOptions solver;
 };
 

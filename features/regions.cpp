@@ -6,6 +6,8 @@
 #include <limits>
 #include <map>
 #include <numeric>
+#include <unordered_map>
+#include <unordered_set>
 
 namespace sm::features {
 namespace {
@@ -95,7 +97,6 @@ FeatureRegions feature_regions(const TriMesh& mesh, const ConcavityResult& conca
   const int n = mesh.num_vertices(), m = mesh.num_faces();
   const Eigen::VectorXd& I = concavity.relative;
   const VertexFaces nbrs = vertex_neighbours(mesh.F, n);
-  const Points N = vertex_normals(mesh);
   const Eigen::VectorXd areas = face_areas(mesh.V, mesh.F);
   const Eigen::Vector3d centre = surface_centroid(mesh);
   Eigen::VectorXd dist(n);
@@ -111,8 +112,26 @@ FeatureRegions feature_regions(const TriMesh& mesh, const ConcavityResult& conca
   });
   std::vector<int> pos(n);
   for (int k = 0; k < n; ++k) pos[order[k]] = k;
+  // Creases: edges whose two faces' normals differ by more than the crease angle.
   const double cos_crease = std::cos(opt.crease_angle_deg * M_PI / 180.0);
-  auto crease = [&](int u, int v) { return N.row(u).dot(N.row(v)) < cos_crease; };
+  std::unordered_set<long long> crease_edges;
+  {
+    std::unordered_map<long long, int> first_face;
+    auto key = [n](int i, int j) { return static_cast<long long>(std::min(i, j)) * n + std::max(i, j); };
+    auto normal = [&](int f) {
+      const Eigen::Vector3d a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)), c = mesh.V.row(mesh.F(f, 2));
+      return Eigen::Vector3d((b - a).cross(c - a).normalized());
+    };
+    for (int f = 0; f < m; ++f)
+      for (int k = 0; k < 3; ++k) {
+        const long long e = key(mesh.F(f, k), mesh.F(f, (k + 1) % 3));
+        const auto [it, inserted] = first_face.emplace(e, f);
+        if (!inserted && normal(it->second).dot(normal(f)) < cos_crease) crease_edges.insert(e);
+      }
+  }
+  auto crease = [&](int u, int v) {
+    return !crease_edges.empty() && crease_edges.count(static_cast<long long>(std::min(u, v)) * n + std::max(u, v)) > 0;
+  };
   const Sweep minima = sweep(order, pos, I, nbrs, crease, opt.merge_persistence);
 
   FeatureRegions out;
@@ -156,12 +175,15 @@ FeatureRegions feature_regions(const TriMesh& mesh, const ConcavityResult& conca
     }
   }
   const double total_area = areas.sum();
+  // Values equal up to rounding (a symmetric shape, or the same shape moved) compare as equal and
+  // fall back to the sweep position, so that rounding noise does not pick the order.
+  auto less = [](double x, double y) { return x < y - 1e-9 * std::max(std::abs(x), std::abs(y)); };
   std::map<int, int> merged_into;
   for (;;) {
     int small = -1;
     for (const auto& [l, a] : area)
       if (a < opt.min_area_fraction * total_area &&
-          (small < 0 || a < area[small] || (a == area[small] && pos[l] < pos[small])))
+          (small < 0 || less(a, area[small]) || (!less(area[small], a) && pos[l] < pos[small])))
         small = l;
     if (small < 0) break;
     int target = -1;
@@ -169,7 +191,8 @@ FeatureRegions feature_regions(const TriMesh& mesh, const ConcavityResult& conca
     for (const auto& [key, len] : shared) {
       if (key.first != small && key.second != small) continue;
       const int other = key.first == small ? key.second : key.first;
-      if (len > best_len || (len == best_len && pos[other] < pos[target])) target = other, best_len = len;
+      if (target < 0 || less(best_len, len) || (!less(len, best_len) && pos[other] < pos[target]))
+        target = other, best_len = len;
     }
     if (target < 0) break;  // the only region left
     area[target] += area[small];
@@ -192,7 +215,8 @@ FeatureRegions feature_regions(const TriMesh& mesh, const ConcavityResult& conca
   std::vector<int> labels;
   for (const auto& [l, a] : area) labels.push_back(l);
   std::sort(labels.begin(), labels.end(), [&](int a, int b) {
-    if (area[a] != area[b]) return area[a] > area[b];
+    if (less(area[b], area[a])) return true;
+    if (less(area[a], area[b])) return false;
     return pos[a] < pos[b];
   });
   std::map<int, int> id;

@@ -7,8 +7,8 @@
 // point of I, where the younger region (higher minimum) is merged into the older when its
 // persistence, I(saddle) - min of the younger, is below `merge_persistence` (similar regions
 // merged, lowest-persistence first because the sweep meets the saddles in ascending I). Rapid
-// normal variation stops the growing: a neighbour whose vertex normal differs by more than
-// `crease_angle_deg` is not grown across, so a sharp crease bounds a region. Faces take the region
+// normal variation stops the growing: an edge whose two faces' normals differ by more than
+// `crease_angle_deg` (a crease) is not grown across, so a sharp crease bounds a region. Faces take the region
 // of the majority of their corners. Regions below `min_area_fraction` of the surface are then
 // merged into the neighbour they share the longest boundary with, smallest first.
 // Feature points: the region's lowest vertex of I (its minimum: the tip), and every local maximum
@@ -16,7 +16,10 @@
 // noise gives no points.
 // Determinism: vertices are swept by (I, then distance from the area centroid, larger first), both
 // invariant to rigid motion, uniform scale (I relative to sqrt(area)) and re-ordering; region ids
-// are numbered by decreasing area. Only exact ties of both keys fall back to the vertex index.
+// are numbered by decreasing area; areas and boundary lengths equal within 1e-9 (relative) count
+// as equal. Only exact ties of both sweep keys fall back to the vertex index. On a shape with exact
+// symmetries the values that decide between symmetric alternatives differ by rounding only, so the
+// result is one of the symmetric alternatives, which one depending on the rounding.
 #include <vector>
 
 #include "concavity.hpp"
@@ -26,7 +29,7 @@ namespace sm::features {
 
 struct RegionOptions {
   double merge_persistence = 0.005; ///< saddle - minimum, relative to sqrt(area): below it regions merge
-  double crease_angle_deg = 60;     ///< vertex normals further apart than this are not grown across
+  double crease_angle_deg = 80;     ///< edges whose faces' normals differ by more are not grown across
   double min_area_fraction = 0.01;  ///< smaller regions are merged into a neighbour
   double point_persistence = 0.01;  ///< maxima of I with a smaller persistence are no feature points
 };

@@ -40,7 +40,7 @@ endif()
 
 # NLopt back-end (solvers/nlopt): barrier L-BFGS on normalised vertices (default), AUGLAG around
 # L-BFGS and SLSQP on the exact constrained problem (dense, size-limited).
-# NLopt and Ceres back-ends: work in progress (their conformance runs do not yet fit CI time), OFF by default.
+# NLopt and Ceres are built by default (ON); -DSPHEREMORPH_WITH_NLOPT=OFF / -DSPHEREMORPH_WITH_CERES=OFF leave them out.
 option(SPHEREMORPH_WITH_NLOPT "Build the NLopt back-end" ON)
 if(SPHEREMORPH_WITH_NLOPT)
   find_package(NLopt 2.7 CONFIG REQUIRED)

@@ -25,6 +25,7 @@ sm_unit_test(test_multilevel SOURCES test_multilevel.cpp LIBS sm_multilevel)
 
 # The feature stage (paper Section 5): concavity, regions, region graph, matching, landmarks and
 # the feature-guided map, each step alone.
+sm_unit_test(test_features SOURCES test_features.cpp LIBS sm_features_guided sm_pipeline)
 
 # Morph renderer (OSMesa frames, GIF, glTF); reads its outputs back with libpng and tinygltf.
 sm_unit_test(test_render SOURCES test_render.cpp LIBS sm_render PNG::PNG TinyGLTF::TinyGLTF)

@@ -1,6 +1,7 @@
 #pragma once
-// Native primal log-barrier Newton back-end on the product of spheres ("newton"); see
-// newton_backend.cpp for the method, its options and its stopping rule.
+// Native primal-dual log-barrier Newton back-end on the product of spheres ("newton"; the barrier
+// multipliers are variables as in Ipopt with dual = on, the default); see newton_backend.cpp for
+// the method, its options and its stopping rule.
 #include <memory>
 
 #include "solver.hpp"
