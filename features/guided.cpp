@@ -123,23 +123,52 @@ std::vector<Landmark> read_landmarks(const std::string& path, int na, int nb, in
 }
 
 GuidedResult guide_sphere_map(const TriMesh& mesh_b, const Points& sphere_b, const Points& sphere_a,
-                              const std::vector<Landmark>& pairs, const GuidedOptions& opt) {
+                              const std::vector<Landmark>& all_pairs, const GuidedOptions& opt, int protected_pairs) {
   const auto t0 = Clock::now();
   const int n = mesh_b.num_vertices();
-  if (pairs.empty()) throw std::invalid_argument("feature-guided map: no pairs");
+  if (all_pairs.empty()) throw std::invalid_argument("feature-guided map: no pairs");
   if (sphere_b.rows() != n) throw std::invalid_argument("feature-guided map: B's map does not match its mesh");
-  for (const Landmark& p : pairs)
+  for (const Landmark& p : all_pairs)
     if (p.a < 0 || p.a >= sphere_a.rows() || p.b < 0 || p.b >= n)
       throw std::invalid_argument("feature-guided map: a pair is out of range");
   GuidedResult r;
-  residuals(sphere_b, sphere_a, pairs, r.residual_before, r.residual_before_max);
 
-  // Closed form: the best rotation of B's pair points onto A's.
+  // Closed form: the best rotation of B's pair points onto A's; then the pairs it leaves far
+  // apart (mismatches: outliers against the median) are dropped and the rotation recomputed.
+  auto rotation_of = [&](const std::vector<Landmark>& ps) {
+    const int k = static_cast<int>(ps.size());
+    Points from(k, 3), to(k, 3);
+    for (int i = 0; i < k; ++i) from.row(i) = sphere_b.row(ps[i].b), to.row(i) = sphere_a.row(ps[i].a);
+    return k >= 2 ? best_rotation(from, to)
+                  : Eigen::Matrix3d(Eigen::Quaterniond::FromTwoVectors(from.row(0).transpose(), to.row(0).transpose())
+                                        .toRotationMatrix());
+  };
+  std::vector<Landmark> pairs = all_pairs;
+  std::vector<char> keep(all_pairs.size(), 1);
+  r.rotation = rotation_of(pairs);
+  while (opt.outlier_factor > 0 && pairs.size() > 3) {
+    std::vector<double> ang(all_pairs.size());
+    std::vector<double> kept_ang;
+    for (size_t i = 0; i < all_pairs.size(); ++i) {
+      ang[i] = angle(r.rotation * sphere_b.row(all_pairs[i].b).transpose(), sphere_a.row(all_pairs[i].a).transpose());
+      if (keep[i]) kept_ang.push_back(ang[i]);
+    }
+    std::nth_element(kept_ang.begin(), kept_ang.begin() + kept_ang.size() / 2, kept_ang.end());
+    const double limit = std::max(0.05, opt.outlier_factor * kept_ang[kept_ang.size() / 2]);
+    bool dropped = false;
+    for (size_t i = static_cast<size_t>(std::max(0, protected_pairs)); i < all_pairs.size(); ++i)
+      if (keep[i] && ang[i] > limit) keep[i] = 0, dropped = true;
+    if (!dropped) break;
+    pairs.clear();
+    for (size_t i = 0; i < all_pairs.size(); ++i)
+      if (keep[i]) pairs.push_back(all_pairs[i]);
+    if (pairs.size() < 2) break;
+    r.rotation = rotation_of(pairs);
+  }
+  for (size_t i = 0; i < all_pairs.size(); ++i) (keep[i] ? r.used : r.outliers).push_back(all_pairs[i]);
+  pairs = r.used;
+  residuals(sphere_b, sphere_a, pairs, r.residual_before, r.residual_before_max);  // over the pairs kept
   const int k = static_cast<int>(pairs.size());
-  Points from(k, 3), to(k, 3);
-  for (int i = 0; i < k; ++i) from.row(i) = sphere_b.row(pairs[i].b), to.row(i) = sphere_a.row(pairs[i].a);
-  r.rotation = k >= 2 ? best_rotation(from, to)
-                      : Eigen::Quaterniond::FromTwoVectors(from.row(0).transpose(), to.row(0).transpose()).toRotationMatrix();
   const Points rotated = sphere_b * r.rotation.transpose();
   residuals(rotated, sphere_a, pairs, r.residual_rotated, r.residual_rotated_max);
   r.time_rotation_s = since(t0);

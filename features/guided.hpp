@@ -45,6 +45,10 @@ struct GuidedOptions {
   std::string backend;                ///< empty: newton for elastic, ipopt for paper
   double eps_fraction = 1e-3;         ///< orientation bound, as for param
   double landmark_weight = 10;        ///< elastic: weight of a pair's pull relative to a vertex's target
+  /// Pairs whose angle after the closed-form rotation exceeds outlier_factor x the median angle
+  /// (and 0.05 rad) are dropped as mismatches and the rotation recomputed, until none is dropped
+  /// (0: keep every pair). User landmarks are never dropped (see guide_sphere_map).
+  double outlier_factor = 3;
   double edge_band = 1e-2;            ///< paper: |v_i . v_j - c| <= edge_band * (1 - c) (Ipopt: 3000 iterations without convergence at 1e-3 on a 440-V pair, 50 at 1e-2)
   SolverOptions solver;
 };
@@ -54,11 +58,13 @@ struct GuidedResult {
   Certificate certificate;
   bool valid = false;
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  ///< closed form, applied as x -> R x
-  /// Residuals: angle (radians) between S_B(b_k) and S_A(a_k), mean and max, before anything,
-  /// after the closed-form rotation, and on the result.
+  /// Residuals: angle (radians) between S_B(b_k) and S_A(a_k) over the pairs kept (`used`), mean
+  /// and max, before anything, after the closed-form rotation, and on the result.
   double residual_before = 0, residual_before_max = 0;
   double residual_rotated = 0, residual_rotated_max = 0;
   double residual_after = 0, residual_after_max = 0;
+  std::vector<Landmark> used;         ///< the pairs kept (all but the outliers)
+  std::vector<Landmark> outliers;     ///< the pairs dropped as mismatches
   bool solved = false;                ///< a back-end ran (paper / elastic)
   SolverSummary solve;
   int constraints = 0;                ///< |C| of the problem solved
@@ -71,7 +77,9 @@ struct GuidedResult {
 
 /// Re-optimizes B's certified map sphere_b (of mesh_b) towards sphere_a at the pairs. Throws
 /// std::invalid_argument for an empty pair list, a pair out of range or an unknown back-end.
+/// The first `protected_pairs` pairs (user landmarks) are never dropped as outliers.
 GuidedResult guide_sphere_map(const TriMesh& mesh_b, const Points& sphere_b, const Points& sphere_a,
-                              const std::vector<Landmark>& pairs, const GuidedOptions& options = {});
+                              const std::vector<Landmark>& pairs, const GuidedOptions& options = {},
+                              int protected_pairs = 0);
 
 }  // namespace sm::features

@@ -65,7 +65,8 @@ FeatureStageRun run_feature_stage(const TriMesh& a, const Points& sphere_a, cons
     return run;
   }
   const auto t2 = std::chrono::steady_clock::now();
-  run.guided = features::guide_sphere_map(b, sphere_b, sphere_a, run.pairs, req.guided);
+  run.guided = features::guide_sphere_map(b, sphere_b, sphere_a, run.pairs, req.guided,
+                                          static_cast<int>(run.landmarks.size()));
   run.time_guided_s = seconds_since(t2);
   if (!run.guided.valid)
     throw SolveError("the feature-guided map of B is not a valid map (" + run.guided.message + "):\n" +
@@ -132,6 +133,7 @@ nlohmann::json feature_stage_json(const FeatureStageRun& run, const FeatureReque
     pairs.push_back({{"a", run.pairs[k].a}, {"b", run.pairs[k].b}, {"source", k < run.landmarks.size() ? "landmark" : "auto"}});
   j["pairs"] = pairs;
   j["num_pairs"] = run.pairs.size();
+  j["outliers_dropped"] = run.guided.outliers.size();
   j["times_s"] = {{"detect", run.time_detect_s}, {"match", run.time_match_s}, {"guided", run.time_guided_s}};
   if (!run.enabled) return j;
   const auto& g = run.guided;
