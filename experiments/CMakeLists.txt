@@ -32,6 +32,11 @@ target_link_libraries(bench_render PRIVATE sm_revision)
 add_executable(bench_overlay bench_overlay.cpp)
 target_link_libraries(bench_overlay PRIVATE sm_overlay sm_param benchmark::benchmark_main)
 
+# The feature stage: concavity, regions, matching of a pair, closed-form rotation (results/bench_features.json).
+add_executable(bench_features bench_features.cpp)
+target_link_libraries(bench_features PRIVATE sm_features_guided benchmark::benchmark_main)
+target_compile_definitions(bench_features PRIVATE _USE_MATH_DEFINES)
+
 # Ground-truth correspondences, correspondence error and morph quality (CGAL's AABB tree and
 # self-intersection tests, confined to correspondence.cpp).
 add_executable(sm_correspondence correspondence.cpp)

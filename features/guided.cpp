@@ -33,12 +33,22 @@ void residuals(const Points& sb, const Points& sa, const std::vector<Landmark>& 
 
 double rotation_angle(const Eigen::Matrix3d& R) { return std::acos(std::clamp((R.trace() - 1) / 2, -1.0, 1.0)); }
 
-// Harmonic extension over the mesh's vertex graph (uniform weights) of displacements given at the
-// pair vertices: L_uu d_u = -L_uk d_k, three right-hand sides.
-Points harmonic_field(const Faces& F, int n, const std::vector<int>& fixed, const Points& fixed_values) {
+// Biharmonic extension over the mesh's vertex graph of displacements given at the pair vertices:
+// with L the uniform graph Laplacian and Q = L^T L, Q_uu d_u = -Q_uk d_k (three right-hand sides).
+// Biharmonic rather than harmonic: on a surface, harmonic interpolation of point values is a
+// spike at each point (the displacement falls off like a logarithm, so a pair would drag only its
+// own neighbourhood and squeeze it); the biharmonic field is smooth and spreads the displacement.
+Points smooth_field(const Faces& F, int n, const std::vector<int>& fixed, const Points& fixed_values) {
   const VertexFaces nb = vertex_neighbours(F, n);
-  std::vector<int> slot(n, -1);  // index among the free vertices, -1 for fixed
-  std::vector<int> fixed_row(n, -1);
+  std::vector<Eigen::Triplet<double>> trip;
+  for (int v = 0; v < n; ++v) {
+    trip.emplace_back(v, v, nb.ptr[v + 1] - nb.ptr[v]);
+    for (int k = nb.ptr[v]; k < nb.ptr[v + 1]; ++k) trip.emplace_back(v, nb.idx[k], -1.0);
+  }
+  Eigen::SparseMatrix<double> L(n, n);
+  L.setFromTriplets(trip.begin(), trip.end());
+  const Eigen::SparseMatrix<double> Q = L.transpose() * L;
+  std::vector<int> slot(n, -1), fixed_row(n, -1);
   for (size_t k = 0; k < fixed.size(); ++k) fixed_row[fixed[k]] = static_cast<int>(k);
   int u = 0;
   for (int v = 0; v < n; ++v)
@@ -46,20 +56,18 @@ Points harmonic_field(const Faces& F, int n, const std::vector<int>& fixed, cons
   Points d = Points::Zero(n, 3);
   for (size_t k = 0; k < fixed.size(); ++k) d.row(fixed[k]) = fixed_values.row(k);
   if (u == 0) return d;
-  std::vector<Eigen::Triplet<double>> trip;
+  std::vector<Eigen::Triplet<double>> tq;
   Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(u, 3);
-  for (int v = 0; v < n; ++v) {
-    if (slot[v] < 0) continue;
-    trip.emplace_back(slot[v], slot[v], nb.ptr[v + 1] - nb.ptr[v]);
-    for (int k = nb.ptr[v]; k < nb.ptr[v + 1]; ++k) {
-      const int w = nb.idx[k];
-      if (slot[w] >= 0) trip.emplace_back(slot[v], slot[w], -1.0);
-      else rhs.row(slot[v]) += fixed_values.row(fixed_row[w]);
+  for (int c = 0; c < Q.outerSize(); ++c)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(Q, c); it; ++it) {
+      const int r = static_cast<int>(it.row());
+      if (slot[r] < 0) continue;
+      if (slot[c] >= 0) tq.emplace_back(slot[r], slot[c], it.value());
+      else rhs.row(slot[r]) -= it.value() * fixed_values.row(fixed_row[c]);
     }
-  }
-  Eigen::SparseMatrix<double> L(u, u);
-  L.setFromTriplets(trip.begin(), trip.end());
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(L);
+  Eigen::SparseMatrix<double> Quu(u, u);
+  Quu.setFromTriplets(tq.begin(), tq.end());
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(Quu);
   if (solver.info() != Eigen::Success) return d;  // a component without pairs: no displacement
   const Eigen::MatrixXd x = solver.solve(rhs);
   for (int v = 0; v < n; ++v)
@@ -189,7 +197,7 @@ GuidedResult guide_sphere_map(const TriMesh& mesh_b, const Points& sphere_b, con
       std::vector<int> fixed(k);
       Points disp(k, 3);
       for (int i = 0; i < k; ++i) fixed[i] = pairs[i].b, disp.row(i) = sphere_a.row(pairs[i].a) - rotated.row(pairs[i].b);
-      const Points d = harmonic_field(mesh_b.F, n, fixed, disp);
+      const Points d = smooth_field(mesh_b.F, n, fixed, disp);
       for (int v = 0; v < n; ++v) {
         const Eigen::RowVector3d t = rotated.row(v) + d.row(v);
         target.row(v) = t.norm() > 1e-12 ? Eigen::RowVector3d(t.normalized()) : Eigen::RowVector3d(rotated.row(v));

@@ -13,8 +13,8 @@
 //    held in a band of `edge_band` times its value's distance from 1 (a relative arc-length band).
 //    The rotation Ipopt's end map makes with S_B is reported beside the closed form's.
 //  - elastic (default): non-rigid, so that the pairs meet. After the closed-form rotation, the
-//    pairs' displacements on the sphere are extended harmonically over B's mesh (graph Laplacian,
-//    the pairs fixed), every vertex's target is its rotated position moved by that field, the
+//    pairs' displacements on the sphere are extended biharmonically over B's mesh (squared graph
+//    Laplacian, the pairs fixed: smooth, where a harmonic field would be a spike at every pair), every vertex's target is its rotated position moved by that field, the
 //    pairs' targets are their partners weighted by `landmark_weight`, and the common problem
 //    (objective eq. 8 about these targets, eq. 9, eq. 10) is solved from the rotated map by a
 //    back-end whose iterates are all valid maps (newton), ending on the certificate.

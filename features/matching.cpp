@@ -170,6 +170,9 @@ FeatureMatch match_features(const TriMesh& a, const ModelFeatures& fa, const Tri
       cands.push_back({R, std::string("axes ") + (d[0] > 0 ? '+' : '-') + (d[1] > 0 ? '+' : '-') + (d[2] > 0 ? '+' : '-')});
     }
   }
+  // The frames as given: meshes of one kind usually come in a common frame (up and forward). A
+  // rotation found above must beat it by the margin to be taken.
+  cands.push_back({Eigen::Matrix3d::Identity(), "given frames"});
   out.candidates = static_cast<int>(cands.size());
 
   double best = std::numeric_limits<double>::infinity();
@@ -197,11 +200,11 @@ FeatureMatch match_features(const TriMesh& a, const ModelFeatures& fa, const Tri
       if (!(c2 < cost - 1e-12)) break;
       R = R2, s = s2, asg = asg2, cost = c2;
     }
-    if (cost < best - 1e-12) {
-      best = cost, best_asg = asg, out.rotation = R, out.alignment = cand.name;
+    const double ranked = cand.name == "given frames" ? cost * opt.given_frame_margin : cost;
+    if (ranked < best - 1e-12) {
+      best = ranked, out.cost = cost, best_asg = asg, out.rotation = R, out.alignment = cand.name;
     }
   }
-  out.cost = best;
   const Eigen::MatrixXd s = eq11(na, nb, out.rotation);
   for (int i = 0; i < static_cast<int>(best_asg.size()); ++i)
     if (best_asg[i] >= 0 && s(i, best_asg[i]) <= opt.max_region_cost) out.regions.push_back({i, best_asg[i], s(i, best_asg[i])});

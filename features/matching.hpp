@@ -5,7 +5,8 @@
 // candidate rotations of A onto B is tried: the paper's (the two highest-degree regions of the
 // reduced graphs paired: the rotation taking one centroid direction onto the other, and a spin
 // about it, `spins` angles), and the principal-axes frames with the four proper sign choices
-// (the mirror-symmetric alternatives the paper warns about, as rotations). For each candidate the
+// (the mirror-symmetric alternatives the paper warns about, as rotations), and the identity (the
+// frames as given, preferred by a margin: models of one kind usually share a frame). For each candidate the
 // regions are paired optimally (Hungarian method, not greedily) by eq. 11,
 //     s_ij = |R c_i - c_j| * max(a_i, a_j) / min(a_i, a_j) * max(d_i, d_j) / min(d_i, d_j),
 // (centroids c, area fractions a, reduced-graph degrees d + 1, so that isolated nodes have a
@@ -45,6 +46,9 @@ struct MatchOptions {
   int spins = 12;                  ///< spin angles about the highest-degree pair's axis
   bool principal_axes = true;      ///< also try the four proper principal-axes alignments
   int refine_iterations = 8;
+  /// The identity (the models' frames as given) is a candidate too, its cost multiplied by this:
+  /// another rotation is taken only when it is cheaper than margin x the identity's cost.
+  double given_frame_margin = 1.0;
   double max_region_cost = 1.0;    ///< eq. 11 pairs above this are not matched
   double max_point_distance = 0.2; ///< feature points farther apart (sqrt(area) units) are not paired
 };
