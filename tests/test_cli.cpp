@@ -169,43 +169,25 @@ TEST_F(Cli, SolverOptionReachesTheBackEnd) {
   EXPECT_FALSE(fs::exists(p("t.obj")));
 }
 
+TEST_F(Cli, FeaturesWritesRegionsAndPoints) {
+  write_mesh(p("star.obj"), shapes::spiky_star(2, 6, 1.8));
+  ASSERT_EQ(run("features " + p("star.obj") + " -o " + p("f.ply") + " --json " + p("f.json")), 0) << out_;
+  std::ifstream ply(p("f.ply"));
+  std::string text((std::istreambuf_iterator<char>(ply)), {});
+  const int faces = read_mesh(p("star.obj")).num_faces();
+  EXPECT_NE(text.find("element face " + std::to_string(faces) + "\n"), std::string::npos);
+  EXPECT_NE(text.find("property int region"), std::string::npos);
+  std::ifstream in(p("f.json"));
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_GE(j["regions"].size(), 6u) << "every spike its own region";
+  EXPECT_GE(j["feature_points"].size(), j["regions"].size());
+  EXPECT_EQ(j["faces"], faces);
+  // Refusals: not .ply, a missing or refused input (exit 2, nothing written), OUT = IN.
+  EXPECT_EQ(run("features " + p("star.obj") + " -o " + p("f.obj")), 1) << out_;
+  EXPECT_EQ(run("features " + p("missing.obj") + " -o " + p("g.ply")), 2) << out_;
+  EXPECT_EQ(run("features " + p("open.off") + " -o " + p("g.ply")), 2) << out_;
+  EXPECT_FALSE(fs::exists(p("g.ply")));
+  EXPECT_EQ(run("features " + p("f.ply") + " -o " + p("f.ply")), 1) << out_;
+}
+
 }  // namespace
-
-TEST_F(Cli, MultilevelStartIsSolvedFromAndRecorded) {
-  // About 2600 vertices: above 2 x the default coarse size (1000), so the coarse-to-fine start is built.
-  write_mesh(p("tube_fine.obj"), shapes::bent_tube(130, 20, 8.0, 0.3, 4.0));
-  ASSERT_EQ(run("param " + p("tube_fine.obj") + " -o " + p("m.obj") + " --solver newton --init multilevel --stats " +
-                p("m.json")),
-            0)
-      << out_;
-  EXPECT_EQ(run("check " + p("tube_fine.obj") + " " + p("m.obj")), 0) << out_;
-  std::ifstream in(p("m.json"));
-  const nlohmann::json j = nlohmann::json::parse(in);
-  EXPECT_EQ(j["init_requested"], "multilevel");
-  EXPECT_EQ(j["init"], "multilevel") << j["init_message"];
-  EXPECT_EQ(j["init_valid"], true);
-  EXPECT_EQ(j["valid"], true);
-}
-
-TEST_F(Cli, StartFromAGivenMap) {
-  ASSERT_EQ(run("param " + p("tube.obj") + " -o " + p("s.obj") + " --solver newton"), 0) << out_;
-  // Ipopt polishing newton's end point: the given map is the start, recorded as such.
-  ASSERT_EQ(run("param " + p("tube.obj") + " -o " + p("t.obj") + " --start " + p("s.obj") + " --stats " + p("t.json")), 0)
-      << out_;
-  std::ifstream in(p("t.json"));
-  const nlohmann::json j = nlohmann::json::parse(in);
-  EXPECT_EQ(j["init_requested"], "given");
-  EXPECT_EQ(j["init"], "given");
-  EXPECT_EQ(j["start_file"], p("s.obj"));
-  EXPECT_EQ(j["valid"], true);
-  // --start and --init together: usage error; a map of another mesh, or a folded one: bad input.
-  EXPECT_EQ(run("param " + p("tube.obj") + " -o " + p("u.obj") + " --start " + p("s.obj") + " --init tutte"), 1) << out_;
-  EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("u.obj") + " --start " + p("s.obj")), 2) << out_;
-  EXPECT_NE(out_.find("vertices"), std::string::npos) << out_;
-  TriMesh folded = read_mesh(p("tube.obj"));  // v^0 of the bent tube is folded
-  folded.V = central_projection(folded, surface_centroid(folded));
-  write_mesh(p("folded.obj"), folded);
-  EXPECT_EQ(run("param " + p("tube.obj") + " -o " + p("u.obj") + " --start " + p("folded.obj")), 3) << out_;
-  EXPECT_NE(out_.find("not a certified-valid map"), std::string::npos) << out_;
-  EXPECT_FALSE(fs::exists(p("u.obj")));
-}

@@ -201,4 +201,82 @@ TEST_F(Morph, ARerunReplacesTheOutputsOfAnEarlierOne) {
   EXPECT_FALSE(fs::exists(out + "/frames/frame_0002.png"));  // no stale frame of the first run
 }
 
+// Landmarks: the pairs meet on the sphere (elastic mode), the stage is recorded, B's map stays
+// certified; the closed-form rotation mode records its residuals too.
+TEST_F(Morph, LandmarksMeetOnTheSphereAndAreRecorded) {
+  std::ofstream(p("pairs.txt")) << "# vertex_of_A vertex_of_B\n0 0\n5 7   # a comment\n\n11 20\n30 41\n";
+  ASSERT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + p("out") + " --landmarks " + p("pairs.txt") +
+                " --no-render -q"), 0) << out_;
+  std::ifstream in(p("out/stats.json"));
+  const nlohmann::json j = nlohmann::json::parse(in);
+  const nlohmann::json& f = j["features"];
+  EXPECT_EQ(f["source"], "landmarks");
+  EXPECT_EQ(f["mode"], "elastic");
+  EXPECT_EQ(f["enabled"], true);
+  EXPECT_EQ(f["num_pairs"], 4);
+  EXPECT_EQ(f["outliers_dropped"], 0);  // landmarks are never dropped
+  EXPECT_EQ(f["pairs"][1]["a"], 5);
+  EXPECT_EQ(f["pairs"][1]["b"], 7);
+  EXPECT_EQ(f["pairs"][1]["source"], "landmark");
+  const double rotated = f["residual_rad"]["rotated"], after = f["residual_rad"]["after"];
+  EXPECT_GT(rotated, 0.0);
+  EXPECT_LT(after, rotated / 10) << "the pairs meet";
+  EXPECT_EQ(j["b"]["certificate"]["valid"], true);
+  EXPECT_GT(f["certificate_min_det"].get<double>(), 0.0);
+  EXPECT_TRUE(j["times_s"].contains("features"));
+  EXPECT_TRUE(fs::exists(p("out/a_on_b.csv")));
+
+  ASSERT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + p("rot") + " --features landmarks --landmarks " +
+                p("pairs.txt") + " --feature-mode rotation --no-render -q"), 0) << out_;
+  std::ifstream in2(p("rot/stats.json"));
+  const nlohmann::json r = nlohmann::json::parse(in2)["features"];
+  EXPECT_EQ(r["mode"], "rotation");
+  EXPECT_FALSE(r.contains("solve"));
+  EXPECT_DOUBLE_EQ(r["residual_rad"]["after"].get<double>(), r["residual_rad"]["rotated"].get<double>());
+  EXPECT_LE(r["residual_rad"]["rotated"].get<double>(), r["residual_rad"]["before"].get<double>() + 1e-12);
+}
+
+TEST_F(Morph, AutomaticFeaturesAreRecordedOrSkippedWithANote) {
+  ASSERT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + p("out") + " --features auto --no-render -q"), 0)
+      << out_;
+  std::ifstream in(p("out/stats.json"));
+  const nlohmann::json f = nlohmann::json::parse(in)["features"];
+  EXPECT_EQ(f["source"], "auto");
+  for (const char* k : {"regions_a", "regions_b", "feature_points_a", "feature_points_b", "region_pairs", "alignment"})
+    EXPECT_TRUE(f.contains(k)) << k;
+  if (f["enabled"].get<bool>())
+    EXPECT_LT(f["residual_rad"]["after"].get<double>(), f["residual_rad"]["rotated"].get<double>());
+  else
+    EXPECT_NE(f["note"].get<std::string>().find("morph without features"), std::string::npos) << f.dump();
+}
+
+TEST_F(Morph, BadLandmarkFilesAreUsageErrorsBeforeAnyWork) {
+  const std::string cmd = "morph " + p("a.off") + " " + p("b.obj") + " -o " + p("o") + " --no-render -q --landmarks ";
+  const int na = read_mesh(p("a.off")).num_vertices();
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"0 0\n" + std::to_string(na) + " 1\n", ":2:"},   // vertex of A out of range
+      {"0 0\n1 99999\n", ":2:"},                        // vertex of B out of range
+      {"0 0\n0 1\n", ":2:"},                            // vertex of A twice
+      {"0 3\n1 3\n", ":2:"},                            // vertex of B twice
+      {"0 0 0\n", ":1:"},                                // three fields
+      {"# c\nx 1\n", ":2:"},                            // not a number
+      {"-1 2\n", ":1:"},                                 // negative
+  };
+  for (size_t k = 0; k < bad.size(); ++k) {
+    const std::string file = p("bad" + std::to_string(k) + ".txt");
+    std::ofstream(file) << bad[k].first;
+    EXPECT_EQ(run(cmd + file), 1) << bad[k].first << out_;
+    EXPECT_NE(out_.find(file + bad[k].second), std::string::npos) << out_;
+    expect_no_outputs(p("o"));
+  }
+  std::ofstream(p("one.txt")) << "0 0\n";  // the rotation mode needs two pairs
+  EXPECT_EQ(run(cmd + p("one.txt") + " --feature-mode rotation"), 1) << out_;
+  EXPECT_NE(out_.find("at least 2"), std::string::npos) << out_;
+  EXPECT_EQ(run(cmd + p("missing.txt")), 1) << out_;
+  EXPECT_EQ(run(cmd + p("one.txt") + " --features auto"), 1) << out_;  // --landmarks needs landmarks|both
+  EXPECT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + p("o") + " --features both -q"), 1) << out_;
+  expect_no_outputs(p("o"));
+  EXPECT_FALSE(fs::exists(p("o"))) << "no DIR left by a refused request";
+}
+
 }  // namespace
