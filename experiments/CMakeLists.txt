@@ -40,5 +40,5 @@ target_compile_definitions(bench_features PRIVATE _USE_MATH_DEFINES)
 # Ground-truth correspondences, correspondence error and morph quality (CGAL's AABB tree and
 # self-intersection tests, confined to correspondence.cpp).
 add_executable(sm_correspondence correspondence.cpp)
-target_link_libraries(sm_correspondence PRIVATE sm_experiment_common CGAL::CGAL nlohmann_json::nlohmann_json CLI11::CLI11)
+target_link_libraries(sm_correspondence PRIVATE sm_experiment_common sm_pipeline CGAL::CGAL nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_definitions(sm_correspondence PRIVATE _USE_MATH_DEFINES)

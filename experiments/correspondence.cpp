@@ -47,12 +47,14 @@
 
 #include <nlohmann/json.hpp>
 
+#include "atomic_file.hpp"
 #include "backend_options.hpp"
 #include "decimate.hpp"
 #include "errors.hpp"
 #include "experiment_common.hpp"
 #include "mesh.hpp"
 #include "mesh_io.hpp"
+#include "pipeline.hpp"  // check_output_file, same_file
 #include "topology.hpp"
 
 namespace {
@@ -93,42 +95,10 @@ std::string fmt(const char* f, double x) {
 // ---------------------------------------------------------------------------------------------
 // Output files: checked before any work, written to a temporary name and renamed into place.
 
-void check_output_file(const std::string& path) {
-  const fs::path p(path);
-  const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) throw sm::IOError(path + ": directory " + dir.string() + " does not exist");
-  if (fs::is_directory(p, ec)) throw sm::IOError(path + ": is a directory");
-  if (::access(dir.c_str(), W_OK) != 0) throw sm::IOError(path + ": directory " + dir.string() + " is not writable");
-}
-
-bool same_file(const std::string& a, const std::string& b) {
-  std::error_code ec;
-  if (fs::exists(a, ec) && fs::exists(b, ec)) return fs::equivalent(a, b, ec);
-  return fs::weakly_canonical(a, ec) == fs::weakly_canonical(b, ec);
-}
-
-void write_text_atomically(const std::string& path, const std::string& text) {
-  const fs::path p(path);
-  const fs::path tmp = (p.parent_path().empty() ? fs::path(".") : p.parent_path()) /
-                       ("." + p.filename().string() + ".tmp" + std::to_string(::getpid()));
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw sm::IOError(path + ": cannot write " + tmp.string());
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, p, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw sm::IOError(path + ": cannot rename the temporary file into place: " + ec.message());
-  }
-}
+// check_output_file and same_file: pipeline.hpp; write_text_file: atomic_file.hpp.
+using sm::check_output_file;
+using sm::same_file;
+void write_text_atomically(const std::string& path, const std::string& text) { sm::write_text_file(path, text); }
 
 void write_json_atomically(const std::string& path, const json& j) {
   write_text_atomically(path, j.dump(2, ' ', false, json::error_handler_t::replace) + "\n");
