@@ -321,9 +321,11 @@ int merge_feature_pairs(int argc, char** argv) {
       << paper.value("FP", 0.0) << ',' << paper.value("F", 0.0) << ',' << paper.value("C", 0.0) << ','
       << paper.value("iterations", 0.0) << ',' << paper.value("time_s", 0.0) << ",\"" << load << "\"\n";
     const double pt = paper.value("time_s", 0.0);
-    m << "| " << r.value("pair", "") << " | " << mode << (r.value("valid", false) ? "" : " (not valid)") << " | "
+    const std::string state = !r.value("enabled", false) ? " (skipped: too few pairs)" : r.value("valid", false) ? "" : " (not valid)";
+    m << "| " << r.value("pair", "") << " | " << mode << state << " | "
       << r.value("num_pairs", 0) << " | " << r["b"].value("faces", 0) << " | " << (C ? std::to_string(C) : "-") << " | "
-      << (solve.is_object() && solve.contains("iterations") ? std::to_string(iters) : "closed form") << " | "
+      << (solve.is_object() && solve.contains("iterations") ? std::to_string(iters) + (solve.value("status", "") == "converged" || solve.value("status", "") == "acceptable" ? "" : " (" + solve.value("status", "") + ")")
+          : r.value("enabled", false) ? "closed form" : "-") << " | "
       << fmt(t, 4) << " | " << fmt(res.value("before", 0.0), 3) << " -> " << fmt(res.value("rotated", 0.0), 3)
       << " -> " << fmt(res.value("after", 0.0), 3) << " | ";
     if (!paper.empty())
