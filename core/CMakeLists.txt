@@ -1,5 +1,5 @@
 # Module libraries of spheremorph's core. CGAL is confined to certificate.cpp (slow to compile).
-add_library(sm_mesh mesh.cpp mesh_io.cpp topology.cpp shapes.cpp decimate.cpp atomic_file.cpp)
+add_library(sm_mesh mesh.cpp mesh_io.cpp topology.cpp shapes.cpp decimate.cpp distortion.cpp atomic_file.cpp)
 target_include_directories(sm_mesh PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(sm_mesh PUBLIC Eigen3::Eigen PRIVATE OpenMeshCore)
 target_compile_definitions(sm_mesh PRIVATE _USE_MATH_DEFINES)

@@ -36,7 +36,8 @@ nlohmann::json side_json(const MorphSide& s) {
                       {"map_source", s.source},
                       {"time_load_s", s.time_load_s},
                       {"time_map_s", s.time_map_s},
-                      {"certificate", certificate_json(s.certificate)}};
+                      {"certificate", certificate_json(s.certificate)},
+                      {"distortion", distortion_json(map_distortion(s.input.mesh, s.sphere))}};
   if (s.has_run) {
     const SolverSummary& r = s.run.solve;
     j["param"] = {{"init", to_string(s.run.init.method)}, {"solver", r.backend},

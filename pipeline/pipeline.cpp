@@ -39,6 +39,13 @@ nlohmann::json init_json(const InitResult& r) {
 }
 }  // namespace
 
+nlohmann::json distortion_json(const MapDistortion& d) {
+  return {{"conformal_mean", d.conformal_mean}, {"conformal_max", d.conformal_max},
+          {"area_log_mean", d.area_log_mean},   {"area_log_max", d.area_log_max},
+          {"stretch_l2", d.stretch_l2},         {"stretch_linf", d.stretch_linf},
+          {"degenerate_faces", d.degenerate_faces}};
+}
+
 nlohmann::json certificate_json(const Certificate& c) {
   return {{"valid", c.valid},          {"orientation_ok", c.orientation_ok}, {"cover_ok", c.cover_ok},
           {"unit_ok", c.unit_ok},      {"flipped_faces", c.flipped_faces},   {"degenerate_faces", c.degenerate_faces},
@@ -170,6 +177,7 @@ nlohmann::json param_stats(const LoadedMesh& in, const std::string& input_path, 
   j["min_det"] = s.certificate.min_det;
   j["cover"] = s.certificate.cover;
   j["certificate"] = certificate_json(s.certificate);
+  if (s.X.rows() == in.mesh.num_vertices() && run.valid) j["distortion"] = distortion_json(map_distortion(in.mesh, s.X));
   j["status"] = to_string(s.status);
   j["end_state"] = to_string(s.end_state);
   j["solver_status"] = s.native_status;

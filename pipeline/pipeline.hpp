@@ -5,6 +5,7 @@
 #include <string>
 
 #include "atomic_file.hpp"  // write_text_file: the run records' writers use it with write_json_file
+#include "distortion.hpp"
 #include "init_maps.hpp"
 #include "solver.hpp"
 #include "topology.hpp"
@@ -49,6 +50,9 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& request);
 /// The stats record of a run (see README, "Stats record").
 nlohmann::json param_stats(const LoadedMesh& input, const std::string& input_path, const ParamRequest& request,
                            const ParamRun& run, double time_load_s);
+
+/// A map's distortion as JSON (the `distortion` object of the stats records; see distortion.hpp).
+nlohmann::json distortion_json(const MapDistortion& d);
 
 /// A certificate as JSON (the `certificate` object of the stats records).
 nlohmann::json certificate_json(const Certificate& c);
