@@ -44,6 +44,7 @@ target_include_directories(sm_revision PUBLIC ${CMAKE_SOURCE_DIR}/core)
 
 add_subdirectory(core)
 add_subdirectory(solvers)
+add_subdirectory(starts)
 add_subdirectory(render)
 add_subdirectory(features)
 add_subdirectory(pipeline)

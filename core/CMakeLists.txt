@@ -9,7 +9,8 @@ target_link_libraries(sm_mesh PRIVATE OpenMeshTools)
 add_library(sm_certificate certificate.cpp)
 target_link_libraries(sm_certificate PUBLIC sm_mesh PRIVATE CGAL::CGAL)
 
-add_library(sm_param problem.cpp init_maps.cpp)
+# The problem of eq. 8-10 (objective, constraints, derivatives). The initial maps are in starts/.
+add_library(sm_param problem.cpp)
 target_link_libraries(sm_param PUBLIC sm_mesh sm_certificate)
 
 # Overlay of two spherical maps and projection to both meshes (exact orientation via sm_certificate).

@@ -3,7 +3,7 @@
 find_package(benchmark CONFIG REQUIRED)
 
 add_executable(bench_kernels bench_kernels.cpp)
-target_link_libraries(bench_kernels PRIVATE sm_param benchmark::benchmark_main)
+target_link_libraries(bench_kernels PRIVATE sm_param sm_starts benchmark::benchmark_main)
 
 # Shared by the experiment programs: generated meshes by spec, the scaling fit.
 add_library(sm_experiment_common experiment_common.cpp)
@@ -30,7 +30,7 @@ target_link_libraries(bench_render PRIVATE sm_revision)
 
 # Overlay of two spherical maps + projection (results/bench_overlay.json).
 add_executable(bench_overlay bench_overlay.cpp)
-target_link_libraries(bench_overlay PRIVATE sm_overlay sm_param benchmark::benchmark_main)
+target_link_libraries(bench_overlay PRIVATE sm_overlay sm_starts benchmark::benchmark_main)
 
 # The feature stage: concavity, regions, matching of a pair, closed-form rotation (results/bench_features.json).
 add_executable(bench_features bench_features.cpp)

@@ -9,7 +9,7 @@
 // --loop K: every mesh Loop-subdivided K times first (sm::loop_subdivide, about 4^K x the vertices,
 // the same shape): with both, a scaling series of one shape below and above its own resolution.
 // The mesh's name gets "-lodV" / "-loopK".
-// --local-unfold: the start is unfold_locally(init's map) (core/init_maps.hpp): v^0 kept wherever it
+// --local-unfold: the start is unfold_locally(init's map) (starts/init_maps.hpp): v^0 kept wherever it
 // is locally valid.
 // MESH: a mesh file, or gen:icosphere:L / gen:bumpy:L (as sm_time_param), or gen:tube:S (a bent
 // tube with S sides and 3 S rings, the same shape at every S: a scaling series whose v^0 folds). For every mesh the

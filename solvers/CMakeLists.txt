@@ -63,8 +63,3 @@ if(SPHEREMORPH_WITH_CERES)
   target_compile_definitions(sm_solvers PRIVATE SM_HAVE_CERES)
 endif()
 
-# Coarse-to-fine start (--init multilevel): decimation, a coarse solve by a registered back-end,
-# valid re-insertion of the removed vertices.
-add_library(sm_multilevel multilevel/multilevel.cpp)
-target_include_directories(sm_multilevel PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/multilevel)
-target_link_libraries(sm_multilevel PUBLIC sm_solvers)

@@ -1,6 +1,12 @@
 # The layering of the source tree, checked on every include (a CTest, label unit):
 #   - nothing outside cli/ includes a header of cli/ (the program sits on top of the library);
-#   - core/ includes nothing from solvers/, pipeline/, render/, features/, cli/, experiments/, tests/;
+#   - core/ includes nothing from starts/, solvers/, pipeline/, render/, features/, cli/, experiments/,
+#     tests/;
+#   - starts/ (the initial maps) includes nothing from pipeline/, render/, features/, cli/,
+#     experiments/, tests/; of starts/, only the multilevel start (the files named in
+#     SM_STARTS_ABOVE_SOLVERS: multilevel.*, compute_start.*, target sm_multilevel) includes solvers/,
+#     and the other starts (target sm_starts, below it) do not include it;
+#   - solvers/ does not include the multilevel start (it sits above the back-ends);
 #   - render/ includes nothing from solvers/ (nor pipeline/, cli/, experiments/, tests/);
 #   - a back-end folder of solvers/ (ipopt, newton, nlopt, ceres) includes no header of another.
 # The project includes headers by bare name ("mesh.hpp") with per-target include directories, so a
@@ -14,11 +20,14 @@
 #       and a clean tree passes (so the check cannot silently stop checking).
 cmake_minimum_required(VERSION 3.20)
 
-set(SM_SOURCE_FOLDERS core solvers render pipeline cli experiments tests features)
+set(SM_SOURCE_FOLDERS core starts solvers render pipeline cli experiments tests features)
 set(SM_BACKENDS ipopt newton nlopt ceres)
+# The files of starts/ that need a back-end (by name without extension): layer "starts/multilevel".
+set(SM_STARTS_ABOVE_SOLVERS multilevel compute_start)
 
 # sm_folder_of(<out> <relative path>): the layering folder of a file: "solvers/<sub>" for a file under
-# solvers/<sub>/, else the top-level folder.
+# solvers/<sub>/, "starts/multilevel" for a file of starts/ named in SM_STARTS_ABOVE_SOLVERS, else the
+# top-level folder.
 function(sm_folder_of out rel)
   string(REPLACE "/" ";" parts "${rel}")
   list(GET parts 0 top)
@@ -26,6 +35,11 @@ function(sm_folder_of out rel)
   if(top STREQUAL "solvers" AND n GREATER 2)
     list(GET parts 1 sub)
     set(top "solvers/${sub}")
+  elseif(top STREQUAL "starts")
+    get_filename_component(stem "${rel}" NAME_WE)
+    if(stem IN_LIST SM_STARTS_ABOVE_SOLVERS)
+      set(top "starts/multilevel")
+    endif()
   endif()
   set(${out} "${top}" PARENT_SCOPE)
 endfunction()
@@ -36,8 +50,14 @@ function(sm_forbidden out from to)
   string(REGEX REPLACE "/.*" "" to_top "${to}")
   if(to_top STREQUAL "cli" AND NOT from STREQUAL "cli")
     set(why "only cli/ may include a cli/ header")
-  elseif(from STREQUAL "core" AND to_top MATCHES "^(solvers|pipeline|render|features|cli|experiments|tests)$")
+  elseif(from STREQUAL "core" AND to_top MATCHES "^(starts|solvers|pipeline|render|features|cli|experiments|tests)$")
     set(why "core/ is the bottom layer: it may not include from ${to_top}/")
+  elseif(from MATCHES "^starts" AND to_top MATCHES "^(pipeline|render|features|cli|experiments|tests)$")
+    set(why "starts/ may not include from ${to_top}/")
+  elseif(from STREQUAL "starts" AND to_top STREQUAL "solvers")
+    set(why "of starts/, only the multilevel start (${SM_STARTS_ABOVE_SOLVERS}) may include from solvers/")
+  elseif(to STREQUAL "starts/multilevel" AND from MATCHES "^(starts|solvers)$|^solvers/")
+    set(why "${from}/ may not include the multilevel start (it sits above solvers/)")
   elseif(from STREQUAL "render" AND to_top MATCHES "^(solvers|pipeline|cli|experiments|tests)$")
     set(why "render/ may not include from ${to_top}/")
   elseif(from MATCHES "^solvers/" AND to MATCHES "^solvers/" AND NOT from STREQUAL to)
@@ -130,12 +150,24 @@ if(SELF_TEST)
       "core_from_render|core/mesh.cpp|render.hpp"
       "core_from_features|core/mesh.cpp|regions.hpp"
       "core_from_cli|core/mesh.hpp|main_args.hpp"
+      "core_from_starts|core/mesh.cpp|init_maps.hpp"
+      "starts_from_pipeline|starts/laplace.cpp|pipeline.hpp"
+      "starts_from_features|starts/tutte.cpp|regions.hpp"
+      "starts_from_render|starts/barycentric.cpp|render.hpp"
+      "starts_from_cli|starts/init_maps.hpp|main_args.hpp"
+      "multilevel_from_pipeline|starts/multilevel.cpp|pipeline.hpp"
+      "starts_from_solvers|starts/laplace.cpp|solver.hpp"
+      "starts_from_multilevel|starts/auto.cpp|multilevel.hpp"
+      "solvers_from_multilevel|solvers/newton/newton_backend.cpp|multilevel.hpp"
+      "clean_multilevel_from_solvers|starts/multilevel.cpp|solver.hpp"
+      "clean_compute_start|starts/compute_start.cpp|multilevel.hpp"
+      "clean_starts_from_core|starts/unfold.cpp|init_maps.hpp"
       "render_from_solvers|render/render.cpp|newton_backend.hpp"
       "backend_from_backend|solvers/nlopt/nlopt_backend.cpp|newton_backend.hpp"
       "backend_from_backend_by_path|solvers/ceres/ceres_backend.cpp|newton/newton_backend.hpp"
       "clean|pipeline/run.cpp|mesh.hpp")
   set(headers cli/main_args.hpp core/mesh.hpp solvers/api/solver.hpp solvers/newton/newton_backend.hpp
-      pipeline/pipeline.hpp render/render.hpp features/regions.hpp)
+      pipeline/pipeline.hpp render/render.hpp features/regions.hpp starts/init_maps.hpp starts/multilevel.hpp)
   set(failed "")
   foreach(c IN LISTS cases)
     string(REPLACE "|" ";" parts "${c}")
@@ -152,7 +184,7 @@ if(SELF_TEST)
     file(WRITE "${root}/solvers/newton/newton_parts.cpp" "#include \"newton_backend.hpp\"\n#include \"solver.hpp\"\n")
     file(WRITE "${root}/cli/main.cpp" "#include \"main_args.hpp\"\n#include \"pipeline.hpp\"\n")
     sm_check_tree("${root}" count report)
-    if(name STREQUAL "clean")
+    if(name MATCHES "^clean")
       set(expected 0)
     else()
       set(expected 1)

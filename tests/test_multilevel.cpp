@@ -1,4 +1,4 @@
-// Coarse-to-fine start (solvers/multilevel) and the collapse sequence it is built on
+// Coarse-to-fine start (starts/multilevel) and the collapse sequence it is built on
 // (core/decimate.hpp): the recorded collapses replay to a closed genus-0 mesh of the target size,
 // and the multilevel start is a certified valid map that a back-end solves from.
 #include <gtest/gtest.h>

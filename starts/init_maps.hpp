@@ -11,12 +11,16 @@
 //    convex (mean-value) weights inside a circle, inverse stereographic projection with the
 //    removed vertex at the pole, then Moebius balancing against clustering.
 //  - auto: laplace, falling back to tutte when laplace does not unfold (sm::compute_start in
-//    solvers/multilevel goes on to the multilevel start when tutte is unusable in floating point).
+//    starts/multilevel.hpp goes on to the multilevel start when tutte is unusable in floating point).
 //  - multilevel: coarse-to-fine (solve a decimated mesh, re-insert vertices validly); it needs a
-//    back-end, so it lives in solvers/multilevel (sm::multilevel_init), not in initial_map.
+//    back-end, so it is declared in starts/multilevel.hpp (sm::multilevel_init, target
+//    sm_multilevel), not in initial_map.
 //  - given: a map supplied by the caller (`param --start FILE`); only named here, for records.
 // barycentric and tutte results are rotated (best rotation, Kabsch) onto the target v^0, which
 // does not change their validity.
+// One file per algorithm in starts/: laplace.cpp, tutte.cpp, barycentric.cpp, unfold.cpp
+// (unfold_locally), rotation.cpp (best_rotation, rotate_onto), auto.cpp (names, initial_map and the
+// auto chain); their shared helpers in start_internal.hpp. Target sm_starts (above core only).
 #include <string>
 
 #include "certificate.hpp"

@@ -73,7 +73,7 @@ InitResult multilevel_init(const TriMesh& mesh, const Points& target, const Mult
 /// nonpositive (optional): the number of faces where it is <= 0.
 double min_floating_point_det(const Faces& F, const Points& X, int* nonpositive = nullptr);
 
-/// Any start: multilevel_init for InitMethod::Multilevel (eps_fraction and init options taken
+/// (compute_start.cpp) Any start: multilevel_init for InitMethod::Multilevel (eps_fraction and init options taken
 /// over), initial_map otherwise. For InitMethod::Auto, when neither laplace nor tutte gives a
 /// valid map, or the valid one has more than 0.1% of its faces with a floating-point det <= 0
 /// (valid in exact arithmetic only: no barrier method can start from it), the multilevel start is
