@@ -77,21 +77,6 @@ Sweep sweep(const std::vector<int>& order, const std::vector<int>& pos, const Ei
 
 }  // namespace
 
-Points vertex_normals(const TriMesh& mesh) {
-  Points N = Points::Zero(mesh.num_vertices(), 3);
-  for (int f = 0; f < mesh.num_faces(); ++f) {
-    const Eigen::Vector3d a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)), c = mesh.V.row(mesh.F(f, 2));
-    const Eigen::Vector3d an = (b - a).cross(c - a);  // twice the area times the unit normal
-    for (int k = 0; k < 3; ++k) N.row(mesh.F(f, k)) += an.transpose();
-  }
-  for (int i = 0; i < N.rows(); ++i) {
-    const double len = N.row(i).norm();
-    if (len > 0) N.row(i) /= len;
-    else N.row(i) = Eigen::RowVector3d(0, 0, 1);
-  }
-  return N;
-}
-
 FeatureRegions feature_regions(const TriMesh& mesh, const ConcavityResult& concavity, const RegionOptions& opt) {
   const auto t0 = std::chrono::steady_clock::now();
   const int n = mesh.num_vertices(), m = mesh.num_faces();
@@ -112,26 +97,35 @@ FeatureRegions feature_regions(const TriMesh& mesh, const ConcavityResult& conca
   });
   std::vector<int> pos(n);
   for (int k = 0; k < n; ++k) pos[order[k]] = k;
+  // The two faces of every edge (i < j; f0 holds i -> j), once, sorted by (i, j): for the creases
+  // here and the shared boundary lengths of the merge below.
+  struct EdgeFaces {
+    int i, j, f0, f1;
+  };
+  std::vector<EdgeFaces> edge_faces;
+  {
+    std::map<std::pair<int, int>, std::array<int, 2>> by_edge;
+    for (int f = 0; f < m; ++f)
+      for (int k = 0; k < 3; ++k) {
+        const int i = mesh.F(f, k), j = mesh.F(f, (k + 1) % 3);
+        by_edge[{std::min(i, j), std::max(i, j)}][i < j ? 0 : 1] = f;
+      }
+    edge_faces.reserve(by_edge.size());
+    for (const auto& [e, fs] : by_edge) edge_faces.push_back({e.first, e.second, fs[0], fs[1]});
+  }
   // Creases: edges whose two faces' normals differ by more than the crease angle.
   const double cos_crease = std::cos(opt.crease_angle_deg * M_PI / 180.0);
   std::unordered_set<long long> crease_edges;
+  auto key = [n](int i, int j) { return static_cast<long long>(std::min(i, j)) * n + std::max(i, j); };
   {
-    std::unordered_map<long long, int> first_face;
-    auto key = [n](int i, int j) { return static_cast<long long>(std::min(i, j)) * n + std::max(i, j); };
     auto normal = [&](int f) {
       const Eigen::Vector3d a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)), c = mesh.V.row(mesh.F(f, 2));
       return Eigen::Vector3d((b - a).cross(c - a).normalized());
     };
-    for (int f = 0; f < m; ++f)
-      for (int k = 0; k < 3; ++k) {
-        const long long e = key(mesh.F(f, k), mesh.F(f, (k + 1) % 3));
-        const auto [it, inserted] = first_face.emplace(e, f);
-        if (!inserted && normal(it->second).dot(normal(f)) < cos_crease) crease_edges.insert(e);
-      }
+    for (const EdgeFaces& e : edge_faces)
+      if (normal(e.f0).dot(normal(e.f1)) < cos_crease) crease_edges.insert(key(e.i, e.j));
   }
-  auto crease = [&](int u, int v) {
-    return !crease_edges.empty() && crease_edges.count(static_cast<long long>(std::min(u, v)) * n + std::max(u, v)) > 0;
-  };
+  auto crease = [&](int u, int v) { return !crease_edges.empty() && crease_edges.count(key(u, v)) > 0; };
   const Sweep minima = sweep(order, pos, I, nbrs, crease, opt.merge_persistence);
 
   FeatureRegions out;
@@ -156,23 +150,9 @@ FeatureRegions feature_regions(const TriMesh& mesh, const ConcavityResult& conca
   std::map<int, double> area;  // label -> area
   for (int f = 0; f < m; ++f) area[face_label[f]] += areas[f];
   std::map<std::pair<int, int>, double> shared;  // (lo, hi) labels -> boundary length
-  {
-    const auto edges = mesh_edges(mesh.F);
-    // the two faces of every edge
-    std::map<std::pair<int, int>, std::array<int, 2>> edge_faces;
-    for (int f = 0; f < m; ++f)
-      for (int k = 0; k < 3; ++k) {
-        int i = mesh.F(f, k), j = mesh.F(f, (k + 1) % 3);
-        auto& slot = edge_faces[{std::min(i, j), std::max(i, j)}];
-        if (i < j) slot[0] = f;
-        else slot[1] = f;
-      }
-    for (const auto& [e, fs] : edge_faces) {
-      const int la = face_label[fs[0]], lb = face_label[fs[1]];
-      if (la == lb) continue;
-      const double len = (mesh.V.row(e.first) - mesh.V.row(e.second)).norm();
-      shared[{std::min(la, lb), std::max(la, lb)}] += len;
-    }
+  for (const EdgeFaces& e : edge_faces) {
+    const int la = face_label[e.f0], lb = face_label[e.f1];
+    if (la != lb) shared[{std::min(la, lb), std::max(la, lb)}] += (mesh.V.row(e.i) - mesh.V.row(e.j)).norm();
   }
   const double total_area = areas.sum();
   // Values equal up to rounding (a symmetric shape, or the same shape moved) compare as equal and

@@ -56,7 +56,4 @@ struct FeatureRegions {
 /// Segments a closed mesh into feature regions. `concavity` is concavity_intensity(mesh).
 FeatureRegions feature_regions(const TriMesh& mesh, const ConcavityResult& concavity, const RegionOptions& options = {});
 
-/// Area-weighted vertex normals (unit; zero-area stars get (0,0,1)).
-Points vertex_normals(const TriMesh& mesh);
-
 }  // namespace sm::features
