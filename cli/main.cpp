@@ -28,11 +28,29 @@ const char* kExitCodes =
     "Exit codes: 0 ok, 1 usage error, 2 bad input (unreadable file or mesh refused), "
     "3 solver failed / did not converge / map not valid, 4 output cannot be written, 5 internal error.";
 
+nlohmann::json attributes_json(const SurfaceAttributes& a, const ReadInfo& ri, const TriMesh& mesh) {
+  long extra = 0;  // vertices on a texture seam count once per further coordinate they carry
+  if (a.has_uv() && a.uv_faces.rows() == mesh.F.rows()) {
+    Eigen::MatrixXd keys(3 * mesh.F.rows(), 2);
+    for (Eigen::Index c = 0; c < keys.rows(); ++c) keys.row(c) = a.uv.row(a.uv_faces(c / 3, c % 3));
+    extra = std::max(0L, static_cast<long>(split_vertices(mesh.F, mesh.num_vertices(), keys).source.size()) - mesh.num_vertices());
+  }
+  nlohmann::json j = {{"vertex_colours", a.has_colour()},
+                      {"texture_coordinates", a.has_uv() ? a.uv.rows() : 0},
+                      {"texture_seam_splits", extra},
+                      {"material", a.material},
+                      {"not_carried", ri.attribute_notes}};
+  j["texture"] = a.has_texture() ? nlohmann::json({{"path", a.texture->path}, {"width", a.texture->width}, {"height", a.texture->height}})
+                                 : nlohmann::json(nullptr);
+  return j;
+}
+
 int cmd_info(const std::string& in, bool json) {
   ReadInfo ri;
   TriMesh mesh;
+  SurfaceAttributes attributes;
   try {
-    mesh = read_mesh(in, &ri);
+    mesh = read_mesh(in, &ri, &attributes);
   } catch (const InputError& e) {
     // --json answers every input with a record: one the reader refused has only its reason
     if (json)
@@ -60,6 +78,7 @@ int cmd_info(const std::string& in, bool json) {
                         {"orientable", r.orientable},
                         {"consistently_outward", r.outward},
                         {"polygons_triangulated", ri.polygons_triangulated},
+                        {"attributes", attributes_json(attributes, ri, mesh)},
                         {"accepted", r.accepted},
                         {"problems", r.problems}};
     std::cout << j.dump(2) << "\n";
@@ -78,7 +97,9 @@ int cmd_info(const std::string& in, bool json) {
               << "  Euler characteristic  " << r.euler_characteristic << "\n"
               << "  genus                 " << (r.genus >= 0 ? std::to_string(r.genus) : std::string("n/a")) << "\n"
               << "  orientable            " << (r.orientable ? "yes" : "no") << "\n"
-              << "  polygons triangulated " << ri.polygons_triangulated << "\n";
+              << "  polygons triangulated " << ri.polygons_triangulated << "\n"
+              << "  attributes            " << attributes.describe() << "\n";
+    for (const auto& note : ri.attribute_notes) std::cout << "    - not carried: " << note << "\n";
     if (r.accepted)
       std::cout << "  orientation           "
                 << (r.outward ? "consistent, outward" : "will be re-oriented (inconsistent or inward)") << "\n";

@@ -33,6 +33,14 @@ namespace fs = std::filesystem;
 struct Soup {
   std::vector<Eigen::Vector3d> points;
   std::vector<std::vector<int>> polygons;
+  // Attributes (attributes.hpp), when the file has them: colours per point (all or none), texture
+  // coordinates with per-corner indices (polygon_uv[f] parallel to polygons[f], all faces or none),
+  // the texture image's path (checked and decoded by read_mesh) and what named it, for messages.
+  std::vector<Eigen::Vector4d> colours;
+  std::vector<Eigen::Vector2d> uvs;
+  std::vector<std::vector<int>> polygon_uv;
+  std::string material, texture_path, texture_named_by;
+  std::vector<std::string> notes;  ///< attributes present but not carried, and why
 };
 
 [[noreturn]] void fail(const std::string& path, const std::string& why) { throw InputError(path + ": " + why); }
@@ -149,22 +157,113 @@ void check_count(const std::string& path, long count, const char* what, std::uin
                    std::to_string(file_size) + " bytes");
 }
 
+// Colour components as read (3 or 4 tokens after `first`), for one vertex; integer tokens mean
+// 0..255 (the caller decides for the whole file), reals 0..1.
+bool parse_colour(const std::string& path, long line, long index, const std::vector<std::string>& t, size_t first,
+                  size_t count, Eigen::Vector4d& c, bool& all_integer) {
+  c = Eigen::Vector4d(0, 0, 0, -1);  // alpha -1: not given (opaque), see normalise_colours
+  for (size_t k = 0; k < count; ++k) {
+    const std::string& tok = t[first + k];
+    if (!parse_real(tok, c[static_cast<int>(k)]) || !std::isfinite(c[static_cast<int>(k)]))
+      fail_line(path, line, "vertex " + std::to_string(index) + " has a malformed colour component '" + shown(tok) + "'");
+    long ignored = 0;
+    if (!parse_integer(tok, ignored)) all_integer = false;
+    if (c[static_cast<int>(k)] < 0 || c[static_cast<int>(k)] > 255)
+      fail_line(path, line, "vertex " + std::to_string(index) + " has a colour component '" + shown(tok) +
+                                "' outside 0..1 (reals) and 0..255 (integers)");
+  }
+  return true;
+}
+
+// Colours of a file read as 0..255 integers (every component an integer token) or as 0..1 reals;
+// an alpha not given is opaque.
+void normalise_colours(const std::string& path, std::vector<Eigen::Vector4d>& colours, bool all_integer) {
+  for (size_t i = 0; i < colours.size(); ++i) {
+    Eigen::Vector4d& c = colours[i];
+    const bool alpha = c[3] >= 0;
+    if (all_integer) {
+      c /= 255.0;
+    } else if (c.maxCoeff() > 1) {
+      fail(path, "vertex " + std::to_string(i) + " has a real colour component above 1 (real colours are 0..1, "
+                 "0..255 colours are written as integers)");
+    }
+    if (!alpha) c[3] = 1;
+  }
+}
+
+std::string join_from(const std::vector<std::string>& t, size_t first) {
+  std::string r;
+  for (size_t k = first; k < t.size(); ++k) r += (k > first ? " " : "") + t[k];
+  return r;
+}
+
+// An .mtl file's materials with a diffuse texture (map_Kd): name -> image path (relative paths
+// resolved against the .mtl's folder). Options of map_Kd (-o u v w, -s, -bm, -clamp, ...) are skipped.
+std::map<std::string, std::string> read_mtl(const std::string& mtl, const std::string& named_by) {
+  std::ifstream in(mtl, std::ios::binary);
+  std::error_code ec;
+  if (!fs::exists(mtl, ec)) fail(mtl, "material library named by " + named_by + ": no such file");
+  if (!in || fs::is_directory(mtl, ec)) fail(mtl, "material library named by " + named_by + ": cannot be read");
+  LineReader lr(in, true);
+  std::string line, current;
+  std::map<std::string, std::string> maps;
+  while (lr.next(line)) {
+    const auto t = tokens(line);
+    if (t[0] == "newmtl") {
+      current = join_from(t, 1);
+    } else if (t[0] == "map_Kd") {
+      size_t k = 1;
+      while (k < t.size() && t[k].size() > 1 && t[k][0] == '-') {  // an option and its values
+        ++k;
+        double x = 0;
+        while (k + 1 < t.size() && (parse_real(t[k], x) || t[k] == "on" || t[k] == "off")) ++k;
+      }
+      if (k >= t.size()) fail_line(mtl, lr.line(), "map_Kd names no image file");
+      fs::path img = join_from(t, k);
+      if (img.is_relative()) img = fs::path(mtl).parent_path() / img;
+      maps[current] = img.lexically_normal().string() + "\n" + mtl + ":" + std::to_string(lr.line());
+    }
+  }
+  return maps;
+}
+
 Soup read_obj(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   LineReader lr(in, true);
   Soup s;
   std::vector<long> face_line;
-  std::string line;
+  std::vector<std::string> face_material;
+  std::map<std::string, std::string> materials;  // name -> "image\nwhere named"
+  std::string line, material;
+  long coloured = 0, faces_with_uv = 0;
+  bool all_integer = true;
   while (lr.next(line)) {
     const auto t = tokens(line);
     if (t[0] == "v") {
-      s.points.push_back(parse_point(path, lr.line(), static_cast<long>(s.points.size()), t, 1));
+      const long index = static_cast<long>(s.points.size());
+      s.points.push_back(parse_point(path, lr.line(), index, t, 1));
+      if (t.size() == 7 || t.size() == 8) {  // v x y z r g b [a]
+        Eigen::Vector4d c;
+        parse_colour(path, lr.line(), index, t, 4, t.size() - 4, c, all_integer);
+        s.colours.resize(static_cast<size_t>(index), Eigen::Vector4d(-1, -1, -1, -1));  // vertices without: marked
+        s.colours.push_back(c);
+        ++coloured;
+      }
+    } else if (t[0] == "vt") {
+      Eigen::Vector2d uv(0, 0);
+      if (t.size() < 2) fail_line(path, lr.line(), "texture coordinate " + std::to_string(s.uvs.size()) + " has no values");
+      for (size_t k = 1; k < std::min<size_t>(t.size(), 3); ++k)
+        if (!parse_real(t[k], uv[static_cast<int>(k - 1)]) || !std::isfinite(uv[static_cast<int>(k - 1)]))
+          fail_line(path, lr.line(), "texture coordinate " + std::to_string(s.uvs.size()) + " has a malformed value '" +
+                                         shown(t[k]) + "'");
+      s.uvs.push_back(uv);
     } else if (t[0] == "f") {
       const long face = static_cast<long>(s.polygons.size());
       if (t.size() < 4) fail_line(path, lr.line(), too_few_corners(face, static_cast<long>(t.size()) - 1));
-      std::vector<int> poly;
+      std::vector<int> poly, poly_uv;
       for (size_t k = 1; k < t.size(); ++k) {
-        const std::string v = t[k].substr(0, t[k].find('/'));  // "v", "v/vt", "v//vn", "v/vt/vn"
+        const size_t slash = t[k].find('/');
+        const std::string v = t[k].substr(0, slash);  // "v", "v/vt", "v//vn", "v/vt/vn"
         long i = 0;
         if (!parse_integer(v, i))
           fail_line(path, lr.line(), "face " + std::to_string(face) + " has a malformed vertex index '" + shown(t[k]) + "'");
@@ -173,11 +272,36 @@ Soup read_obj(const std::string& path) {
         if (idx < 0 || idx > std::numeric_limits<int>::max())
           fail_line(path, lr.line(), "face " + std::to_string(face) + " refers to vertex " + v + ", out of range");
         poly.push_back(static_cast<int>(idx));
+        if (slash == std::string::npos) continue;
+        const size_t slash2 = t[k].find('/', slash + 1);
+        const std::string vt = t[k].substr(slash + 1, slash2 == std::string::npos ? std::string::npos : slash2 - slash - 1);
+        if (vt.empty()) continue;
+        long j = 0;
+        if (!parse_integer(vt, j) || j == 0)
+          fail_line(path, lr.line(), "face " + std::to_string(face) + " has a malformed texture coordinate index '" + shown(t[k]) + "'");
+        const long jdx = j > 0 ? j - 1 : static_cast<long>(s.uvs.size()) + j;
+        if (jdx < 0 || jdx >= static_cast<long>(s.uvs.size()))
+          fail_line(path, lr.line(), "face " + std::to_string(face) + " refers to texture coordinate " + vt + ", out of range (1.." +
+                                         std::to_string(s.uvs.size()) + ")");
+        poly_uv.push_back(static_cast<int>(jdx));
       }
+      if (!poly_uv.empty() && poly_uv.size() != poly.size())
+        fail_line(path, lr.line(), "face " + std::to_string(face) + " gives texture coordinates for some corners only");
+      if (!poly_uv.empty()) ++faces_with_uv;
       s.polygons.push_back(std::move(poly));
+      s.polygon_uv.push_back(std::move(poly_uv));
       face_line.push_back(lr.line());
+      face_material.push_back(material);
+    } else if (t[0] == "mtllib") {
+      if (t.size() < 2) fail_line(path, lr.line(), "mtllib names no file");
+      fs::path lib = join_from(t, 1);
+      if (lib.is_relative()) lib = fs::path(path).parent_path() / lib;
+      for (const auto& [name, img] : read_mtl(lib.lexically_normal().string(), path + ":" + std::to_string(lr.line())))
+        materials[name] = img;
+    } else if (t[0] == "usemtl") {
+      material = join_from(t, 1);
     }
-    // vt, vn, vp, g, o, s, usemtl, mtllib, l, p, ...: not part of the surface
+    // vn, vp, g, o, s, l, p, ...: not part of the surface
   }
   const long nv = static_cast<long>(s.points.size());
   for (size_t f = 0; f < s.polygons.size(); ++f)
@@ -185,6 +309,40 @@ Soup read_obj(const std::string& path) {
       if (i >= nv)
         fail_line(path, face_line[f], "face " + std::to_string(f) + " refers to vertex " + std::to_string(i + 1) +
                                           ", out of range (1.." + std::to_string(nv) + ")");
+  // Attributes are carried only when they are consistent over the whole surface.
+  if (coloured > 0 && coloured < nv) {
+    s.notes.push_back("vertex colours on " + std::to_string(coloured) + " of " + std::to_string(nv) + " vertices only: not carried");
+    s.colours.clear();
+  } else if (coloured > 0) {
+    normalise_colours(path, s.colours, all_integer);
+  }
+  const long nf = static_cast<long>(s.polygons.size());
+  if (faces_with_uv > 0 && faces_with_uv < nf) {
+    s.notes.push_back("texture coordinates on " + std::to_string(faces_with_uv) + " of " + std::to_string(nf) +
+                      " faces only: not carried");
+    faces_with_uv = 0;
+  }
+  if (faces_with_uv == 0) {
+    s.uvs.clear(), s.polygon_uv.clear();
+    return s;
+  }
+  // The texture: the diffuse map of the materials the faces use (one image for the whole surface).
+  std::map<std::string, std::string> used;  // image -> where named
+  for (size_t f = 0; f < face_material.size(); ++f) {
+    const auto it = materials.find(face_material[f]);
+    if (it == materials.end()) continue;
+    const size_t nl = it->second.find('\n');
+    used.emplace(it->second.substr(0, nl), it->second.substr(nl + 1));
+  }
+  if (used.size() == 1) {
+    s.texture_path = used.begin()->first;
+    s.texture_named_by = used.begin()->second;
+    for (const std::string& m : face_material)
+      if (materials.count(m)) s.material = m;
+  } else if (used.size() > 1) {
+    s.notes.push_back("the faces use " + std::to_string(used.size()) +
+                      " texture images (one per mesh is carried): texture coordinates carried, no image");
+  }
   return s;
 }
 
@@ -217,11 +375,41 @@ Soup read_off(const std::string& path, std::uintmax_t file_size) {
   check_count(path, nf, "faces", file_size);
   Soup s;
   s.points.reserve(static_cast<size_t>(nv));
+  // A vertex line: x y z [nx ny nz] [r g b [a]] [s t], by the keyword's N, C and ST.
+  const std::string prefix = kw.substr(0, kw.size() - 3);
+  const bool has_st = prefix.find("ST") != std::string::npos, has_c = prefix.find('C') != std::string::npos;
+  const size_t colour_first = 3 + (prefix.find('N') != std::string::npos ? 3 : 0), fixed = colour_first + (has_st ? 2 : 0);
+  bool colours_ok = has_c, all_integer = true;
   for (long i = 0; i < nv; ++i) {
     if (!lr.next(line))
       fail(path, "truncated: header declares " + std::to_string(nv) + " vertices, " + std::to_string(i) + " present");
-    s.points.push_back(parse_point(path, lr.line(), i, tokens(line), 0));
+    const auto vt = tokens(line);
+    s.points.push_back(parse_point(path, lr.line(), i, vt, 0));
+    const size_t nc = vt.size() >= fixed ? vt.size() - fixed : 0;
+    if (colours_ok && nc != 3 && nc != 4) {
+      s.notes.push_back(kw + " vertex " + std::to_string(i) + " has " + std::to_string(nc) +
+                        " colour values (3 or 4 are read; colour-map indices are not): vertex colours not carried");
+      colours_ok = false;
+      s.colours.clear();
+    }
+    if (colours_ok) {
+      Eigen::Vector4d c;
+      parse_colour(path, lr.line(), i, vt, colour_first, nc, c, all_integer);
+      s.colours.push_back(c);
+    }
+    if (has_st && vt.size() >= fixed) {
+      Eigen::Vector2d uv;
+      const size_t st = has_c ? vt.size() - 2 : colour_first;  // after the colour, whose size varies
+      for (int k = 0; k < 2; ++k)
+        if (!parse_real(vt[st + k], uv[k]) || !std::isfinite(uv[k]))
+          fail_line(path, lr.line(), "vertex " + std::to_string(i) + " has a malformed texture coordinate '" +
+                                         shown(vt[st + k]) + "'");
+      s.uvs.push_back(uv);
+    } else if (has_st) {
+      fail_line(path, lr.line(), "vertex " + std::to_string(i) + " lacks the texture coordinates " + kw + " declares");
+    }
   }
+  if (colours_ok) normalise_colours(path, s.colours, all_integer);
   s.polygons.reserve(static_cast<size_t>(nf));
   for (long f = 0; f < nf; ++f) {
     if (!lr.next(line))
@@ -239,6 +427,7 @@ Soup read_off(const std::string& path, std::uintmax_t file_size) {
                                      std::to_string(t.size() - 1) + " (truncated face line?)");
     std::vector<int> poly;
     for (long q = 1; q <= k; ++q) poly.push_back(face_index(path, lr.line(), f, t[q], nv));
+    if (has_st) s.polygon_uv.push_back(poly);  // per-vertex coordinates
     s.polygons.push_back(std::move(poly));  // values after the indices: a face colour (ignored)
   }
   if (lr.next(line)) fail_line(path, lr.line(), "data after the " + std::to_string(nf) + " declared faces");
@@ -292,11 +481,17 @@ Soup read_ply(const std::string& path, std::uintmax_t file_size) {
     return tokens(line);
   };
   if (header_line() != std::vector<std::string>{"ply"}) fail(path, "not a PLY file (the first line is not 'ply')");
-  std::string format;
+  std::string format, texture_file;
+  long texture_line = 0;
   std::vector<PlyElement> elements;
   for (;;) {
     const auto t = header_line();
     const long lineno = lr.line();
+    if (t[0] == "comment" && t.size() >= 3 && (t[1] == "TextureFile" || t[1] == "texturefile")) {  // MeshLab, Blender
+      texture_file = join_from(t, 2);
+      texture_line = lineno;
+      continue;
+    }
     if (t[0] == "comment" || t[0] == "obj_info") continue;
     if (t[0] == "end_header") break;
     if (t[0] == "format") {
@@ -352,11 +547,42 @@ Soup read_ply(const std::string& path, std::uintmax_t file_size) {
     if (pr.list && (pr.name == "vertex_indices" || pr.name == "vertex_index")) pf = static_cast<int>(q);
   }
   if (pf < 0) fail(path, "PLY face element has no list property vertex_indices");
+  // Attributes: vertex colours (red green blue [alpha]), per-vertex texture coordinates
+  // (texture_u/texture_v, s/t, u/v, texture_s/texture_t) or per-corner ones (face list texcoord).
+  int pc[4] = {-1, -1, -1, -1}, pu = -1, pv = -1, ptc = -1;
+  double colour_scale[4] = {1, 1, 1, 1};
+  for (size_t q = 0; q < elements[ev].props.size(); ++q) {
+    const auto& pr = elements[ev].props[q];
+    if (pr.list) continue;
+    const std::string& n = pr.name;
+    const int qi = static_cast<int>(q);
+    for (int c = 0; c < 4; ++c)
+      if (n == std::array<const char*, 4>{"red", "green", "blue", "alpha"}[c] ||
+          n == std::array<const char*, 4>{"diffuse_red", "diffuse_green", "diffuse_blue", "diffuse_alpha"}[c]) {
+        pc[c] = qi;
+        const int size = ply_type_size(pr.type);
+        const bool real = pr.type.find("float") != std::string::npos || pr.type == "double";
+        colour_scale[c] = real ? 1.0 : size == 1 ? 255.0 : size == 2 ? 65535.0 : 4294967295.0;
+      }
+    if (n == "texture_u" || n == "s" || n == "u" || n == "texture_s") pu = qi;
+    if (n == "texture_v" || n == "t" || n == "v" || n == "texture_t") pv = qi;
+  }
+  for (size_t q = 0; q < elements[ef].props.size(); ++q)
+    if (elements[ef].props[q].list && elements[ef].props[q].name == "texcoord") ptc = static_cast<int>(q);
+  const bool colours = pc[0] >= 0 && pc[1] >= 0 && pc[2] >= 0;
+  const bool vertex_uv = pu >= 0 && pv >= 0 && ptc < 0;
   const long nv = elements[ev].count;
 
   Soup s;
   s.points.reserve(static_cast<size_t>(nv));
   s.polygons.reserve(static_cast<size_t>(elements[ef].count));
+  auto name_texture = [&] {  // the image named in the header, relative to the PLY's folder
+    if (texture_file.empty() || s.polygon_uv.empty()) return;
+    fs::path img = texture_file;
+    if (img.is_relative()) img = fs::path(path).parent_path() / img;
+    s.texture_path = img.lexically_normal().string();
+    s.texture_named_by = path + ":" + std::to_string(texture_line);
+  };
   auto take_face = [&](long f, const std::vector<double>& idx, long where) {
     std::vector<int> poly;
     for (double v : idx) {
@@ -372,7 +598,9 @@ Soup read_ply(const std::string& path, std::uintmax_t file_size) {
   };
   // One value of property q of record r of element k (both encodings); where: its line, or -1.
   Eigen::Vector3d rec_point(0, 0, 0);
-  std::vector<double> rec_idx;
+  Eigen::Vector4d rec_colour(0, 0, 0, 1);
+  Eigen::Vector2d rec_uv(0, 0);
+  std::vector<double> rec_idx, rec_tc;
   auto take_value = [&](size_t k, size_t q, long r, double v, long where, const std::string& tok) {
     const int kk = static_cast<int>(k), qq = static_cast<int>(q);
     if (kk == ev && (qq == px || qq == py || qq == pz)) {
@@ -381,12 +609,48 @@ Soup read_ply(const std::string& path, std::uintmax_t file_size) {
                                  (tok.empty() ? "" : " '" + shown(tok) + "'"));
       rec_point[qq == px ? 0 : qq == py ? 1 : 2] = v;
     }
+    if (kk == ev && colours)
+      for (int c = 0; c < 4; ++c)
+        if (qq == pc[c]) {
+          const double x = v / colour_scale[c];
+          if (!(x >= 0 && x <= 1))
+            fail_at(path, where, "vertex " + std::to_string(r) + " has a colour component " + short_number(v) + " outside " +
+                                     (colour_scale[c] == 1 ? "0..1" : "its type's range"));
+          rec_colour[c] = x;
+        }
+    if (kk == ev && vertex_uv && (qq == pu || qq == pv)) {
+      if (!std::isfinite(v)) fail_at(path, where, "vertex " + std::to_string(r) + " has a non-finite texture coordinate");
+      rec_uv[qq == pu ? 0 : 1] = v;
+    }
     if (kk == ef && qq == pf) rec_idx.push_back(v);
+    if (kk == ef && qq == ptc) {
+      if (!std::isfinite(v)) fail_at(path, where, "face " + std::to_string(r) + " has a non-finite texture coordinate");
+      rec_tc.push_back(v);
+    }
   };
   auto end_record = [&](size_t k, long r, long where) {
-    if (static_cast<int>(k) == ev) s.points.push_back(rec_point);
-    if (static_cast<int>(k) == ef) take_face(r, rec_idx, where);
-    rec_point.setZero(), rec_idx.clear();
+    if (static_cast<int>(k) == ev) {
+      s.points.push_back(rec_point);
+      if (colours) s.colours.push_back(rec_colour);
+      if (vertex_uv) s.uvs.push_back(rec_uv);
+    }
+    if (static_cast<int>(k) == ef) {
+      take_face(r, rec_idx, where);
+      if (vertex_uv) s.polygon_uv.push_back(s.polygons.back());
+      if (ptc >= 0) {
+        if (rec_tc.size() != 2 * rec_idx.size())
+          fail_at(path, where, "face " + std::to_string(r) + " has " + std::to_string(rec_tc.size()) + " texcoord values for " +
+                                   std::to_string(rec_idx.size()) + " corners (2 per corner needed)");
+        std::vector<int> corners;
+        for (size_t c = 0; c < rec_idx.size(); ++c) {
+          corners.push_back(static_cast<int>(s.uvs.size()));
+          s.uvs.emplace_back(rec_tc[2 * c], rec_tc[2 * c + 1]);
+        }
+        s.polygon_uv.push_back(std::move(corners));
+      }
+    }
+    rec_point.setZero(), rec_idx.clear(), rec_tc.clear();
+    rec_colour = Eigen::Vector4d(0, 0, 0, 1), rec_uv.setZero();
   };
 
   if (format == "ascii") {
@@ -425,6 +689,7 @@ Soup read_ply(const std::string& path, std::uintmax_t file_size) {
       }
     }
     if (lr.next(line)) fail_line(path, lr.line(), "data after the declared elements");
+    name_texture();
     return s;
   }
   // Binary: the rest of the file, walked record by record with bounds checks.
@@ -469,6 +734,7 @@ Soup read_ply(const std::string& path, std::uintmax_t file_size) {
   }
   if (at != body.size())
     fail(path, std::to_string(body.size() - at) + " bytes after the declared elements (corrupt or mis-declared binary PLY)");
+  name_texture();
   return s;
 }
 
@@ -550,7 +816,7 @@ Soup read_stl(const std::string& path, std::uintmax_t file_size) {
 
 }  // namespace
 
-TriMesh read_mesh(const std::string& path, ReadInfo* info) {
+TriMesh read_mesh(const std::string& path, ReadInfo* info, SurfaceAttributes* attributes) {
   const std::string ext = lower_extension(path);
   if (ext != ".obj" && ext != ".off" && ext != ".ply" && ext != ".stl")
     throw InputError(path + ": unsupported file extension '" + ext + "' (expected .obj, .off, .ply or .stl)");
@@ -585,17 +851,57 @@ TriMesh read_mesh(const std::string& path, ReadInfo* info) {
     throw InputError(path + (extent == 0 ? std::string(": every vertex is at the same point")
                                          : ": the mesh's extent (largest side of its bounding box) " + short_number(extent) +
                                                " is below 1e-75 (squared areas would underflow); rescale the mesh"));
-  std::vector<std::array<int, 3>> tris;
+  // Fan triangulation; per-corner texture coordinates follow the same fans.
+  const bool uv = !soup.polygon_uv.empty();
+  std::vector<std::array<int, 3>> tris, uv_tris;
   tris.reserve(soup.polygons.size());
   int triangulated = 0;
-  for (const auto& poly : soup.polygons) {
+  for (size_t p = 0; p < soup.polygons.size(); ++p) {
+    const auto& poly = soup.polygons[p];
     if (poly.size() > 3) ++triangulated;
-    for (size_t k = 1; k + 1 < poly.size(); ++k) tris.push_back({poly[0], poly[k], poly[k + 1]});
+    for (size_t k = 1; k + 1 < poly.size(); ++k) {
+      tris.push_back({poly[0], poly[k], poly[k + 1]});
+      if (uv) uv_tris.push_back({soup.polygon_uv[p][0], soup.polygon_uv[p][k], soup.polygon_uv[p][k + 1]});
+    }
   }
   mesh.F.resize(static_cast<Eigen::Index>(tris.size()), 3);
   for (size_t f = 0; f < tris.size(); ++f)
     for (int k = 0; k < 3; ++k) mesh.F(static_cast<Eigen::Index>(f), k) = tris[f][k];
-  if (info) info->polygons_triangulated = triangulated;
+  if (info) {
+    info->polygons_triangulated = triangulated;
+    info->attribute_notes = soup.notes;
+  }
+  if (!attributes) {  // the texture is not needed, but a file naming a missing or unreadable one is refused alike
+    if (!soup.texture_path.empty()) {
+      try {
+        check_image(soup.texture_path);
+      } catch (const InputError& e) {
+        throw InputError(std::string(e.what()) + " (named by " + soup.texture_named_by + ")");
+      }
+    }
+    return mesh;
+  }
+  *attributes = SurfaceAttributes();
+  if (!soup.colours.empty()) {
+    attributes->colour.resize(static_cast<Eigen::Index>(soup.colours.size()), 4);
+    for (size_t i = 0; i < soup.colours.size(); ++i) attributes->colour.row(static_cast<Eigen::Index>(i)) = soup.colours[i];
+  }
+  if (uv) {
+    attributes->uv.resize(static_cast<Eigen::Index>(soup.uvs.size()), 2);
+    for (size_t i = 0; i < soup.uvs.size(); ++i) attributes->uv.row(static_cast<Eigen::Index>(i)) = soup.uvs[i];
+    attributes->uv_faces.resize(static_cast<Eigen::Index>(uv_tris.size()), 3);
+    for (size_t f = 0; f < uv_tris.size(); ++f)
+      for (int k = 0; k < 3; ++k) attributes->uv_faces(static_cast<Eigen::Index>(f), k) = uv_tris[f][k];
+  }
+  attributes->material = soup.material;
+  if (!soup.texture_path.empty()) {
+    try {
+      attributes->texture = std::make_shared<const Image>(read_image(soup.texture_path));
+    } catch (const InputError& e) {
+      throw InputError(std::string(e.what()) + " (named by " + soup.texture_named_by + ")");
+    }
+  }
+  check_attributes(*attributes, mesh.num_vertices(), mesh.F, path);
   return mesh;
 }
 
@@ -604,9 +910,20 @@ bool is_writable_mesh_extension(const std::string& path) {
   return ext == ".obj" || ext == ".off" || ext == ".ply";
 }
 
+// A real number that reads back as a real (never as an integer token: the readers take integer
+// colour tokens as 0..255), 17 significant digits.
+std::string real_token(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  std::string r = buf;
+  if (r.find_first_of(".eEn") == std::string::npos) r += ".0";
+  return r;
+}
+
 // ASCII writers with 17 significant digits, so that a written map reads back bit-exact (OpenMesh's
 // writers go through float).
-void write_mesh(const std::string& path, const TriMesh& mesh) {
+void write_mesh(const std::string& path, const TriMesh& mesh, const SurfaceAttributes* attributes,
+                const std::string& texture_file) {
   const std::string ext = lower_extension(path);
   if (!is_writable_mesh_extension(path))
     throw IOError(path + ": unsupported output extension '" + ext + "' (expected .obj, .off or .ply)");
@@ -615,21 +932,66 @@ void write_mesh(const std::string& path, const TriMesh& mesh) {
   if (dir.empty()) dir = ".";
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw IOError(path + ": directory " + dir.string() + " does not exist");
+  static const SurfaceAttributes none;
+  const SurfaceAttributes& at = attributes ? *attributes : none;
+  check_attributes(at, mesh.num_vertices(), mesh.F, path + " (attributes to write)");
+  const bool colour = at.has_colour(), uv = at.has_uv();
+  if (ext == ".off" && uv && at.uv_faces != mesh.F)
+    throw IOError(path + ": OFF cannot hold per-corner texture coordinates (a texture seam); write .obj or .ply");
+  const bool texture = uv && !texture_file.empty();
+  const std::string mtl_name = target.stem().string() + ".mtl";
+  if (texture && ext == ".obj") {
+    const std::string material = at.material.empty() ? "texture" : at.material;
+    write_text_file((dir / mtl_name).string(), "# spheremorph\nnewmtl " + material + "\nKa 0 0 0\nKd 1 1 1\nKs 0 0 0\nmap_Kd " +
+                                                   texture_file + "\n");
+  }
   write_file_atomically(path, [&](std::FILE* f) {
     const long nv = mesh.V.rows(), nf = mesh.F.rows();
     int ok = 1;
-    if (ext == ".off") ok = std::fprintf(f, "OFF\n%ld %ld 0\n", nv, nf) > 0;
-    if (ext == ".ply")
-      ok = std::fprintf(f,
-                        "ply\nformat ascii 1.0\ncomment spheremorph\nelement vertex %ld\nproperty double x\n"
-                        "property double y\nproperty double z\nelement face %ld\nproperty list uchar int "
-                        "vertex_indices\nend_header\n",
-                        nv, nf) > 0;
-    const char* vfmt = ext == ".obj" ? "v %.17g %.17g %.17g\n" : "%.17g %.17g %.17g\n";
-    for (long i = 0; i < nv && ok; ++i) ok = std::fprintf(f, vfmt, mesh.V(i, 0), mesh.V(i, 1), mesh.V(i, 2)) > 0;
+    if (ext == ".off")
+      ok = std::fprintf(f, "%s%sOFF\n%ld %ld 0\n", uv ? "ST" : "", colour ? "C" : "", nv, nf) > 0;
+    if (ext == ".ply") {
+      std::string head = "ply\nformat ascii 1.0\ncomment spheremorph\n";
+      if (texture) head += "comment TextureFile " + texture_file + "\n";
+      head += "element vertex " + std::to_string(nv) + "\nproperty double x\nproperty double y\nproperty double z\n";
+      if (colour) head += "property uchar red\nproperty uchar green\nproperty uchar blue\nproperty uchar alpha\n";
+      head += "element face " + std::to_string(nf) + "\nproperty list uchar int vertex_indices\n";
+      if (uv) head += "property list uchar double texcoord\n";
+      head += "end_header\n";
+      ok = std::fputs(head.c_str(), f) >= 0;
+    }
+    if (ext == ".obj" && texture) ok = std::fprintf(f, "mtllib %s\n", mtl_name.c_str()) > 0;
+    const char* vfmt = ext == ".obj" ? "v %.17g %.17g %.17g" : "%.17g %.17g %.17g";
+    auto byte = [](double c) { return static_cast<int>(std::lround(std::clamp(c, 0.0, 1.0) * 255)); };
+    for (long i = 0; i < nv && ok; ++i) {
+      ok = std::fprintf(f, vfmt, mesh.V(i, 0), mesh.V(i, 1), mesh.V(i, 2)) > 0;
+      if (colour && ext == ".ply")
+        ok = ok && std::fprintf(f, " %d %d %d %d", byte(at.colour(i, 0)), byte(at.colour(i, 1)), byte(at.colour(i, 2)),
+                                byte(at.colour(i, 3))) > 0;
+      else if (colour)
+        for (int c = 0; c < 4 && ok; ++c) ok = std::fprintf(f, " %s", real_token(at.colour(i, c)).c_str()) > 0;
+      if (uv && ext == ".off") {  // per vertex (checked above): the coordinate of any corner of the vertex
+        const long t = i < at.uv.rows() ? i : 0;  // uv_faces == F: the vertex's own row
+        ok = ok && std::fprintf(f, " %.17g %.17g", at.uv(t, 0), at.uv(t, 1)) > 0;
+      }
+      ok = ok && std::fputc('\n', f) != EOF;
+    }
+    if (uv && ext == ".obj") {
+      for (long t = 0; t < at.uv.rows() && ok; ++t) ok = std::fprintf(f, "vt %.17g %.17g\n", at.uv(t, 0), at.uv(t, 1)) > 0;
+      if (texture && ok) ok = std::fprintf(f, "usemtl %s\n", (at.material.empty() ? "texture" : at.material).c_str()) > 0;
+    }
     for (long k = 0; k < nf && ok; ++k) {
-      if (ext == ".obj") ok = std::fprintf(f, "f %d %d %d\n", mesh.F(k, 0) + 1, mesh.F(k, 1) + 1, mesh.F(k, 2) + 1) > 0;
-      else ok = std::fprintf(f, "3 %d %d %d\n", mesh.F(k, 0), mesh.F(k, 1), mesh.F(k, 2)) > 0;
+      if (ext == ".obj" && uv)
+        ok = std::fprintf(f, "f %d/%d %d/%d %d/%d\n", mesh.F(k, 0) + 1, at.uv_faces(k, 0) + 1, mesh.F(k, 1) + 1,
+                          at.uv_faces(k, 1) + 1, mesh.F(k, 2) + 1, at.uv_faces(k, 2) + 1) > 0;
+      else if (ext == ".obj")
+        ok = std::fprintf(f, "f %d %d %d\n", mesh.F(k, 0) + 1, mesh.F(k, 1) + 1, mesh.F(k, 2) + 1) > 0;
+      else if (ext == ".ply" && uv)
+        ok = std::fprintf(f, "3 %d %d %d 6 %.17g %.17g %.17g %.17g %.17g %.17g\n", mesh.F(k, 0), mesh.F(k, 1), mesh.F(k, 2),
+                          at.uv(at.uv_faces(k, 0), 0), at.uv(at.uv_faces(k, 0), 1), at.uv(at.uv_faces(k, 1), 0),
+                          at.uv(at.uv_faces(k, 1), 1), at.uv(at.uv_faces(k, 2), 0), at.uv(at.uv_faces(k, 2), 1)) > 0;
+      else
+        ok = std::fprintf(f, "3 %d %d %d\n", mesh.F(k, 0), mesh.F(k, 1), mesh.F(k, 2)) > 0;
     }
     return ok != 0;
   });

@@ -476,15 +476,27 @@ OverlayResult overlay_spherical_meshes(const TriMesh& a, const Points& sphere_a,
   res.b_in_a_face = TB.loc;
   res.a_in_b_bary.resize(nA, 3);
   res.b_in_a_bary.resize(nB, 3);
+  res.a_source.resize(nV, 3);
+  res.b_source.resize(nV, 3);
+  res.a_weight = Points::Zero(nV, 3);
+  res.b_weight = Points::Zero(nV, 3);
   for (int i = 0; i < nA; ++i) {
     res.sphere.row(i) = sphere_a.row(i);
     res.on_a.V.row(i) = a.V.row(i);
     res.on_b.V.row(i) = gnomonic(pa + 3 * i, b.F, pb, b.V, TA.loc[i], res.a_in_b_bary.row(i));
+    res.a_source.row(i) << i, i, i;
+    res.a_weight(i, 0) = 1;
+    res.b_source.row(i) = b.F.row(TA.loc[i]);
+    res.b_weight.row(i) = res.a_in_b_bary.row(i);
   }
   for (int j = 0; j < nB; ++j) {
     res.sphere.row(nA + j) = pb.row(j);
     res.on_a.V.row(nA + j) = gnomonic(pb.data() + 3 * j, a.F, sphere_a, a.V, TB.loc[j], res.b_in_a_bary.row(j));
     res.on_b.V.row(nA + j) = b.V.row(j);
+    res.a_source.row(nA + j) = a.F.row(TB.loc[j]);
+    res.a_weight.row(nA + j) = res.b_in_a_bary.row(j);
+    res.b_source.row(nA + j) << j, j, j;
+    res.b_weight(nA + j, 0) = 1;
   }
   for (int c = 0; c < K; ++c) {
     const int ha = A.edge_he[c_aedge[c]], hb = B.edge_he[c_bedge[c]];
@@ -495,6 +507,10 @@ OverlayResult overlay_spherical_meshes(const TriMesh& a, const Points& sphere_a,
     const double t = dpu + dpv > 0 ? dpu / (dpu + dpv) : 0.5, r = duvp + duvq > 0 ? duvp / (duvp + duvq) : 0.5;
     res.on_a.V.row(nA + nB + c) = (1 - t) * a.V.row(iu) + t * a.V.row(iv);
     res.on_b.V.row(nA + nB + c) = (1 - r) * b.V.row(ip) + r * b.V.row(iq);
+    res.a_source.row(nA + nB + c) << iu, iv, iu;
+    res.a_weight.row(nA + nB + c) << 1 - t, t, 0;
+    res.b_source.row(nA + nB + c) << ip, iq, ip;
+    res.b_weight.row(nA + nB + c) << 1 - r, r, 0;
     const Eigen::Vector3d U(u[0], u[1], u[2]), W(v[0], v[1], v[2]), Pp(p[0], p[1], p[2]), Q(q[0], q[1], q[2]);
     Eigen::Vector3d X = U.cross(W).cross(Pp.cross(Q));
     if (X.dot(U + W) < 0) X = -X;
@@ -502,6 +518,70 @@ OverlayResult overlay_spherical_meshes(const TriMesh& a, const Points& sphere_a,
   }
   res.time_project_s = seconds_since(t0);
   return res;
+}
+
+namespace {
+
+Eigen::MatrixXd carry_rows(const Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor>& source, const Points& weight,
+                           const Eigen::MatrixXd& values) {
+  Eigen::MatrixXd out(source.rows(), values.cols());
+  for (Eigen::Index m = 0; m < source.rows(); ++m)
+    out.row(m) = weight(m, 0) * values.row(source(m, 0)) + weight(m, 1) * values.row(source(m, 1)) +
+                 weight(m, 2) * values.row(source(m, 2));
+  return out;
+}
+
+// One side's attributes on the merged mesh (see carry_attributes).
+SurfaceAttributes carry_side(const OverlayResult& o, const Faces& F, const SurfaceAttributes& in,
+                             const Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor>& source, const Points& weight,
+                             const std::vector<int>& face_of) {
+  SurfaceAttributes out;
+  out.material = in.material;
+  out.texture = in.texture;
+  const Eigen::Index nv = source.rows(), nf = o.on_a.F.rows();
+  if (in.has_colour())  // clamped: rounding of a convex combination
+    out.colour = carry_rows(source, weight, Eigen::MatrixXd(in.colour)).cwiseMax(0.0).cwiseMin(1.0);
+  if (in.has_uv()) {
+    TexCoords corner_uv(3 * nf, 2);
+    for (Eigen::Index f = 0; f < nf; ++f) {
+      const int g = face_of[static_cast<size_t>(f)];  // the input face containing merged face f
+      for (int k = 0; k < 3; ++k) {
+        const int m = o.on_a.F(f, k);
+        Eigen::RowVector2d uv(0, 0);
+        for (int j = 0; j < 3; ++j) {
+          const double w = weight(m, j);
+          if (w == 0) continue;
+          int slot = 0;
+          while (slot < 3 && F(g, slot) != source(m, j)) ++slot;
+          if (slot == 3) throw std::logic_error("carry_attributes: a merged vertex's source is not a corner of its face");
+          uv += w * in.uv.row(in.uv_faces(g, slot));
+        }
+        corner_uv.row(3 * f + k) = uv;
+      }
+    }
+    index_corner_uv(corner_uv, out.uv, out.uv_faces);
+  }
+  return out;
+}
+
+}  // namespace
+
+Eigen::MatrixXd carry_vertex_values(const OverlayResult& o, bool side_b, const Eigen::MatrixXd& values) {
+  const int n = side_b ? o.num_b_vertices : o.num_a_vertices;
+  if (values.rows() != n)
+    throw std::invalid_argument("carry_vertex_values: " + std::to_string(values.rows()) + " rows for the " + std::to_string(n) +
+                                " vertices of " + (side_b ? "B" : "A"));
+  return side_b ? carry_rows(o.b_source, o.b_weight, values) : carry_rows(o.a_source, o.a_weight, values);
+}
+
+MergedAttributes carry_attributes(const OverlayResult& o, const Faces& faces_a, const SurfaceAttributes& attributes_a,
+                                  const Faces& faces_b, const SurfaceAttributes& attributes_b) {
+  const auto t0 = Clock::now();
+  MergedAttributes r;
+  r.a = carry_side(o, faces_a, attributes_a, o.a_source, o.a_weight, o.face_a);
+  r.b = carry_side(o, faces_b, attributes_b, o.b_source, o.b_weight, o.face_b);
+  r.time_s = seconds_since(t0);
+  return r;
 }
 
 }  // namespace sm

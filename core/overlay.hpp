@@ -9,6 +9,7 @@
 // the other, overlapping arcs) are resolved by a small seeded random rotation of B's sphere.
 #include <vector>
 
+#include "attributes.hpp"
 #include "mesh.hpp"
 
 namespace sm {
@@ -35,6 +36,13 @@ struct OverlayResult {
   /// b_in_a_face, b_in_a_bary: the same for B's vertex j on A (merged vertex V_A + j).
   std::vector<int> a_in_b_face, b_in_a_face;
   Points a_in_b_bary, b_in_a_bary;
+  /// How every merged vertex's position on A is combined from A's vertices, and likewise on B:
+  /// on_a.V.row(m) = sum_k a_weight(m, k) * a.V.row(a_source(m, k)) up to rounding. A vertex of A:
+  /// itself with weight 1; a vertex of B: the corners of the face of A containing it (b_in_a_bary);
+  /// a crossing: the two ends of the edge of A it lies on (the third weight 0, its source the first
+  /// end). The weights are non-negative and sum to 1; carry_attributes() uses them.
+  Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor> a_source, b_source;
+  Points a_weight, b_weight;
   int num_a_vertices = 0, num_b_vertices = 0, num_intersections = 0;  ///< V_A, V_B, K
   int retries = 0;            ///< rotations applied to resolve degeneracies (0 = none needed)
   Eigen::Matrix3d rotation_b = Eigen::Matrix3d::Identity(); ///< rotation applied to S_B
@@ -54,5 +62,23 @@ struct OverlayResult {
 /// removed every exact degeneracy.
 OverlayResult overlay_spherical_meshes(const TriMesh& a, const Points& sphere_a, const TriMesh& b,
                                        const Points& sphere_b, const OverlayOptions& options = {});
+
+/// A per-vertex quantity of A (values: one row per vertex of A), or of B when side_b, at the merged
+/// vertices: row m = sum_k weight(m, k) * values.row(source(m, k)). E.g. the inputs' vertex normals,
+/// so that the merged mesh is shaded as A at t = 0 and as B at t = 1.
+Eigen::MatrixXd carry_vertex_values(const OverlayResult& overlay, bool side_b, const Eigen::MatrixXd& values);
+
+/// A's and B's attributes (attributes.hpp) on the merged mesh's vertices and faces, combined by the
+/// weights that give the merged positions: a merged vertex's colour from A is
+/// sum_k a_weight(m, k) * colour_A(a_source(m, k)); the texture coordinates of a merged corner
+/// from the corners of the face of A that contains the merged face (so a face crossing a seam of A
+/// takes the coordinates of its own side). Per-corner results are indexed (equal rows merged); the
+/// texture image is shared, not copied.
+struct MergedAttributes {
+  SurfaceAttributes a, b;  ///< on overlay.on_a.F (= on_b.F)
+  double time_s = 0;
+};
+MergedAttributes carry_attributes(const OverlayResult& overlay, const Faces& faces_a, const SurfaceAttributes& attributes_a,
+                                  const Faces& faces_b, const SurfaceAttributes& attributes_b);
 
 }  // namespace sm

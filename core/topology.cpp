@@ -244,8 +244,12 @@ void check_mesh_or_throw(TriMesh& mesh, const std::string& name, TopologyReport*
 
 LoadedMesh load_and_check_mesh(const std::string& path) {
   LoadedMesh lm;
-  lm.mesh = read_mesh(path, &lm.read);
+  lm.mesh = read_mesh(path, &lm.read, &lm.attributes);
+  const Faces before = lm.mesh.F;
   check_mesh_or_throw(lm.mesh, path, &lm.topology, &lm.reoriented_faces);
+  if (lm.attributes.has_uv() && lm.reoriented_faces > 0)  // a flipped face swapped corners 1 and 2: so do its coordinates
+    for (Eigen::Index f = 0; f < before.rows(); ++f)
+      if (lm.mesh.F(f, 1) != before(f, 1)) std::swap(lm.attributes.uv_faces(f, 1), lm.attributes.uv_faces(f, 2));
   return lm;
 }
 

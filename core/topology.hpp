@@ -44,6 +44,7 @@ struct LoadedMesh {
   TopologyReport topology;
   ReadInfo read;
   int reoriented_faces = 0;
+  SurfaceAttributes attributes;  ///< colours, texture coordinates and image (per-corner rows follow the reorientation)
 };
 
 /// read_mesh + analyse_topology + orient_outward. Throws InputError naming the file and every

@@ -23,8 +23,9 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 // The names run_morph writes (stats.json last: it marks a complete morph).
-const char* const kOutputs[] = {"merged_a.obj", "merged_b.obj", "a_on_b.csv", "b_on_a.csv",
-                                "morph.glb",    "frames",       "morph.gif"};
+const char* const kOutputs[] = {"merged_a.obj", "merged_b.obj",  "merged_a.mtl", "merged_b.mtl", "texture_a.png",
+                                "texture_b.png", "a_on_b.csv",   "b_on_a.csv",   "morph.glb",    "frames",
+                                "morph.gif"};
 const char* const kStats = "stats.json";
 const char* const kStagingPrefix = ".morph-staging-";
 
@@ -37,6 +38,8 @@ nlohmann::json side_json(const MorphSide& s) {
                       {"time_load_s", s.time_load_s},
                       {"time_map_s", s.time_map_s},
                       {"certificate", certificate_json(s.certificate)},
+                      {"attributes", s.input.attributes.describe()},
+                      {"attribute_notes", s.input.read.attribute_notes},
                       {"distortion", distortion_json(map_distortion(s.input.mesh, s.sphere))}};
   if (s.has_run) {
     const SolverSummary& r = s.run.solve;
@@ -255,22 +258,44 @@ MorphRun run_morph(const std::string& path_a, const std::string& path_b, const s
   }
   run.time_overlay_s = seconds_since(t1);
 
+  // Colours and textures of A and B onto the merged mesh, by the weights of its positions.
+  const SurfaceAttributes &attr_a = run.a.input.attributes, &attr_b = run.b.input.attributes;
+  if (!attr_a.empty() || !attr_b.empty())
+    run.attributes = carry_attributes(run.overlay, run.a.input.mesh.F, attr_a, run.b.input.mesh.F, attr_b);
+  for (const MorphSide* s : {&run.a, &run.b})
+    for (const std::string& note : s->input.read.attribute_notes) run.warnings.push_back(s->path + ": " + note);
+
   Staging staging(dir);
   const auto t2 = Clock::now();
   const fs::path& st = staging.path();
-  write_mesh((st / "merged_a.obj").string(), run.overlay.on_a);
-  write_mesh((st / "merged_b.obj").string(), run.overlay.on_b);
+  for (const auto& [side, name] : {std::pair{&run.attributes.a, "a"}, std::pair{&run.attributes.b, "b"}}) {
+    const std::string texture = std::string("texture_") + name + ".png";
+    if (side->has_texture()) write_png((st / texture).string(), *side->texture);
+    const TriMesh& merged = side == &run.attributes.a ? run.overlay.on_a : run.overlay.on_b;
+    write_mesh((st / (std::string("merged_") + name + ".obj")).string(), merged, side, side->has_texture() ? texture : "");
+  }
   write_correspondence((st / "a_on_b.csv").string(), run.overlay.a_in_b_face, run.overlay.a_in_b_bary);
   write_correspondence((st / "b_on_a.csv").string(), run.overlay.b_in_a_face, run.overlay.b_in_a_bary);
-  write_morph_glb((st / "morph.glb").string(), run.overlay.on_a.F, run.overlay.on_a.V, run.overlay.on_b.V);
+  // Shaded by the inputs' own normals, carried like the attributes: t = 0 looks like A, t = 1 like B.
+  auto carried_normals = [&](const TriMesh& m, bool side_b) {
+    Points n = carry_vertex_values(run.overlay, side_b, vertex_normals(m.V, m.F));
+    for (Eigen::Index i = 0; i < n.rows(); ++i) {
+      const double len = n.row(i).norm();
+      if (len > 0) n.row(i) /= len;
+    }
+    return n;
+  };
+  const MorphSurface surface =
+      morph_surface(run.overlay.on_a.F, run.overlay.on_a.V, run.overlay.on_b.V, run.attributes.a, run.attributes.b,
+                    carried_normals(run.a.input.mesh, false), carried_normals(run.b.input.mesh, true));
+  write_morph_glb((st / "morph.glb").string(), surface);
   run.time_export_s = seconds_since(t2);
   if (req.render_frames) {
     const auto t3 = Clock::now();
     std::error_code ec;
     fs::create_directory(st / "frames", ec);
     if (ec) throw IOError((st / "frames").string() + ": cannot be created");
-    run.render = render_morph_frames(run.overlay.on_a.F, run.overlay.on_a.V, run.overlay.on_b.V,
-                                     (st / "frames").string(), req.render);
+    run.render = render_morph_frames(surface, (st / "frames").string(), req.render);
     if (req.make_gif) make_gif((st / "frames").string(), (st / "morph.gif").string());
     run.time_render_s = seconds_since(t3);
   }
@@ -292,7 +317,9 @@ nlohmann::json morph_stats(const MorphRun& run, const MorphRequest& req) {
                  {"vertices_from_b", o.num_b_vertices},
                  {"degeneracy_retries", o.retries},
                  {"degeneracy_rotation_rad",
-                  std::acos(std::clamp((o.rotation_b.trace() - 1) / 2, -1.0, 1.0))}};
+                  std::acos(std::clamp((o.rotation_b.trace() - 1) / 2, -1.0, 1.0))},
+                 {"attributes_a", run.attributes.a.describe()},
+                 {"attributes_b", run.attributes.b.describe()}};
   j["times_s"] = {{"load", run.a.time_load_s + run.b.time_load_s},
                   {"maps", run.a.time_map_s + run.b.time_map_s},
                   {"features", run.time_features_s},
@@ -301,6 +328,7 @@ nlohmann::json morph_stats(const MorphRun& run, const MorphRequest& req) {
                   {"overlay_trace", o.time_trace_s},
                   {"overlay_triangulate", o.time_triangulate_s},
                   {"projection", o.time_project_s},
+                  {"attributes", run.attributes.time_s},
                   {"export", run.time_export_s},
                   {"render", run.time_render_s},
                   {"total", run.time_total_s}};

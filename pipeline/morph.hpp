@@ -1,7 +1,8 @@
 #pragma once
 // The morph pipeline (paper Section 4, Figure 2): certified spherical maps of two meshes, their
 // overlay (merged topology with positions on both shapes), and the outputs a user watches or opens
-// elsewhere: merged_a.obj / merged_b.obj, the vertex correspondence a_on_b.csv / b_on_a.csv,
+// elsewhere: merged_a.obj / merged_b.obj (with A's / B's colours and texture coordinates when the
+// inputs have them: merged_X.mtl and texture_X.png beside), the vertex correspondence a_on_b.csv / b_on_a.csv,
 // morph.glb (one morph target), frames/frame_NNNN.png rendered headless by the shared GLSL program,
 // morph.gif, and stats.json.
 //
@@ -44,6 +45,7 @@ struct MorphSide {
 struct MorphRun {
   MorphSide a, b;
   OverlayResult overlay;
+  MergedAttributes attributes;     ///< A's and B's colours / textures on the merged mesh (empty when neither has any)
   RenderStats render;
   FeatureStageRun features;        ///< the feature stage (B's map above is its result when enabled)
   double time_features_s = 0;

@@ -19,7 +19,7 @@ add_custom_command(
   COMMENT "Embedding render/shaders into morph_shaders.hpp"
   VERBATIM)
 
-add_library(sm_render render.cpp gltf_export.cpp gif.cpp ${SM_SHADER_HEADER})
+add_library(sm_render render.cpp surface.cpp gltf_export.cpp gif.cpp ${SM_SHADER_HEADER})
 target_include_directories(sm_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
                            PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(sm_render PUBLIC sm_mesh PRIVATE PkgConfig::OSMESA PNG::PNG TinyGLTF::TinyGLTF Threads::Threads)

@@ -9,7 +9,10 @@
 // stored float values so they match the data exactly.
 //
 // Layout of the single buffer (every view 4-byte aligned, tightly packed):
-//   [A positions][A normals][B - A positions][nB - nA normals][indices uint32][anim times][anim weights]
+//   [A positions][A normals][B - A positions][nB - nA normals]([A colours][B - A colours][A uv][B uv])
+//   [indices uint32][anim times][anim weights]
+// With a look (MorphSurface), COLOR_0 is the baked colour of A and the target's COLOR_0 the change
+// to B's: glTF 2.0 lets clients morph COLOR_n (three.js does); ones that do not show A's colours.
 #include <tiny_gltf.h>
 
 #include <algorithm>
@@ -61,6 +64,23 @@ int add_vec3(tinygltf::Model& m, const FloatRows& values, bool with_bounds) {
   return static_cast<int>(m.accessors.size()) - 1;
 }
 
+// Float rows (2 or 4 columns) as a VEC2 / VEC4 accessor.
+int add_rows(tinygltf::Model& m, const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>& values, int type,
+             bool with_bounds) {
+  tinygltf::Accessor acc;
+  acc.bufferView = add_view(m, values.data(), static_cast<size_t>(values.size()) * sizeof(float), TINYGLTF_TARGET_ARRAY_BUFFER);
+  acc.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  acc.type = type;
+  acc.count = static_cast<size_t>(values.rows());
+  if (with_bounds)
+    for (Eigen::Index j = 0; j < values.cols(); ++j) {
+      acc.minValues.push_back(values.col(j).minCoeff());
+      acc.maxValues.push_back(values.col(j).maxCoeff());
+    }
+  m.accessors.push_back(acc);
+  return static_cast<int>(m.accessors.size()) - 1;
+}
+
 int add_scalars(tinygltf::Model& m, const std::vector<float>& values, bool with_bounds) {
   tinygltf::Accessor acc;
   acc.bufferView = add_view(m, values.data(), values.size() * sizeof(float), 0);
@@ -79,13 +99,23 @@ int add_scalars(tinygltf::Model& m, const std::vector<float>& values, bool with_
 
 void write_morph_glb(const std::string& path, const Faces& F, const Points& pos_a, const Points& pos_b) {
   render_detail::check_morph_input(F, pos_a, pos_b, "write_morph_glb");
+  MorphSurface surface;
+  surface.F = F, surface.pos_a = pos_a, surface.pos_b = pos_b;
+  write_morph_glb(path, surface);
+}
+
+void write_morph_glb(const std::string& path, const MorphSurface& surface) {
+  const Faces& F = surface.F;
+  const Points &pos_a = surface.pos_a, &pos_b = surface.pos_b;
+  render_detail::check_surface(surface, "write_morph_glb");
   namespace fs = std::filesystem;
   fs::path dir = fs::path(path).parent_path();
   if (dir.empty()) dir = ".";
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw IOError(path + ": directory " + dir.string() + " does not exist");
 
-  const Points na = vertex_normals(pos_a, F), nb = vertex_normals(pos_b, F);
+  const Points na = surface.nrm_a.rows() ? surface.nrm_a : vertex_normals(pos_a, F);
+  const Points nb = surface.nrm_b.rows() ? surface.nrm_b : vertex_normals(pos_b, F);
   tinygltf::Model m;
   m.asset.version = "2.0";
   m.asset.generator = "spheremorph";
@@ -98,6 +128,20 @@ void write_morph_glb(const std::string& path, const Faces& F, const Points& pos_
   std::map<std::string, int> target;
   target["POSITION"] = add_vec3(m, (pos_b - pos_a).cast<float>(), true);
   target["NORMAL"] = add_vec3(m, (nb - na).cast<float>(), false);
+  const bool look = surface.has_look();
+  const RenderOptions defaults;
+  if (look) {  // the look baked per vertex; the morph target's colour moves it with the shape
+    const Colours ca = baked_colours(surface, false, defaults.colour), cb = baked_colours(surface, true, defaults.colour);
+    prim.attributes["COLOR_0"] = add_rows(m, ca.cast<float>(), TINYGLTF_TYPE_VEC4, false);
+    target["COLOR_0"] = add_rows(m, (cb - ca).cast<float>(), TINYGLTF_TYPE_VEC4, false);
+    int set = 0;
+    for (const TexCoords* uv : {&surface.uv_a, &surface.uv_b}) {
+      if (uv->rows() == 0) continue;
+      TexCoords flipped = *uv;  // glTF's texture coordinates have v down
+      flipped.col(1) = (1.0 - uv->col(1).array()).matrix();
+      prim.attributes["TEXCOORD_" + std::to_string(set++)] = add_rows(m, flipped.cast<float>(), TINYGLTF_TYPE_VEC2, false);
+    }
+  }
   prim.targets.push_back(target);
 
   static_assert(sizeof(int) == sizeof(uint32_t), "faces are stored as they are");
@@ -112,7 +156,10 @@ void write_morph_glb(const std::string& path, const Faces& F, const Points& pos_
   // Double-sided like the renderer: the merged mesh's orientation is consistent but not known to be outward.
   tinygltf::Material mat;
   mat.name = "morph";
-  mat.pbrMetallicRoughness.baseColorFactor = {0.55, 0.68, 0.85, 1.0};
+  if (look)
+    mat.pbrMetallicRoughness.baseColorFactor = {1.0, 1.0, 1.0, 1.0};  // COLOR_0 is the colour
+  else
+    mat.pbrMetallicRoughness.baseColorFactor = {defaults.colour[0], defaults.colour[1], defaults.colour[2], 1.0};
   mat.pbrMetallicRoughness.metallicFactor = 0.0;
   mat.pbrMetallicRoughness.roughnessFactor = 0.6;
   mat.doubleSided = true;

@@ -73,6 +73,21 @@ void check_morph_input(const Faces& F, const Points& pos_a, const Points& pos_b,
   if (!pos_a.allFinite() || !pos_b.allFinite()) throw InputError(what + ": non-finite vertex coordinates");
 }
 
+void check_surface(const MorphSurface& s, const std::string& what) {
+  check_morph_input(s.F, s.pos_a, s.pos_b, what);
+  const Eigen::Index nv = s.pos_a.rows();
+  auto check = [&](const auto& m, const char* name, bool unit_range) {
+    if (m.rows() == 0) return;
+    if (m.rows() != nv)
+      throw InputError(what + ": " + name + " has " + std::to_string(m.rows()) + " rows for " + std::to_string(nv) + " vertices");
+    if (!m.allFinite() || (unit_range && (m.minCoeff() < 0 || m.maxCoeff() > 1)))
+      throw InputError(what + ": " + name + (unit_range ? " must be finite and within 0..1" : " must be finite"));
+  };
+  check(s.nrm_a, "nrm_a", false), check(s.nrm_b, "nrm_b", false);
+  check(s.colour_a, "colour_a", true), check(s.colour_b, "colour_b", true);
+  check(s.uv_a, "uv_a", false), check(s.uv_b, "uv_b", false);
+}
+
 }  // namespace render_detail
 
 Points vertex_normals(const Points& V, const Faces& F) {
@@ -136,7 +151,12 @@ using Clock = std::chrono::steady_clock;
   X(PFNGLRENDERBUFFERSTORAGEMULTISAMPLEPROC, RenderbufferStorageMultisample) \
   X(PFNGLFRAMEBUFFERRENDERBUFFERPROC, FramebufferRenderbuffer)       \
   X(PFNGLCHECKFRAMEBUFFERSTATUSPROC, CheckFramebufferStatus)         \
-  X(PFNGLBLITFRAMEBUFFERPROC, BlitFramebuffer)
+  X(PFNGLBLITFRAMEBUFFERPROC, BlitFramebuffer)                       \
+  X(PFNGLVERTEXATTRIB4FPROC, VertexAttrib4f)                         \
+  X(PFNGLVERTEXATTRIB2FPROC, VertexAttrib2f)                         \
+  X(PFNGLUNIFORM1IPROC, Uniform1i)                                   \
+  X(PFNGLACTIVETEXTUREPROC, ActiveTexture)                           \
+  X(PFNGLGENERATEMIPMAPPROC, GenerateMipmap)
 
 struct Gl {
 #define SM_GL_DECLARE(type, name) type name = nullptr;
@@ -216,6 +236,10 @@ GLuint link_program(const Gl& gl) {
   gl.BindAttribLocation(prog, 1, "pos_b");
   gl.BindAttribLocation(prog, 2, "nrm_a");
   gl.BindAttribLocation(prog, 3, "nrm_b");
+  gl.BindAttribLocation(prog, 4, "col_a");
+  gl.BindAttribLocation(prog, 5, "col_b");
+  gl.BindAttribLocation(prog, 6, "uv_a");
+  gl.BindAttribLocation(prog, 7, "uv_b");
   gl.LinkProgram(prog);
   GLint ok = 0, len = 0;
   gl.GetProgramiv(prog, GL_LINK_STATUS, &ok);
@@ -297,22 +321,26 @@ void flip_to_rgb(const std::vector<unsigned char>& rgba, int w, int h, std::vect
   }
 }
 
-// Writes top-down RGB rows as an 8-bit RGB PNG, through a temporary file renamed into place.
-void write_png_rgb(const std::string& path, const std::vector<unsigned char>& rgb, int w, int h) {
+// Writes top-down rows (RGB, or RGBA when alpha) as an 8-bit PNG, through a temporary file renamed into place.
+void write_png_rows(const std::string& path, const unsigned char* rows, int w, int h, bool alpha) {
   write_file_atomically(path, [&](std::FILE* f) {
     png_image img;
     std::memset(&img, 0, sizeof img);
     img.version = PNG_IMAGE_VERSION;
     img.width = static_cast<png_uint_32>(w);
     img.height = static_cast<png_uint_32>(h);
-    img.format = PNG_FORMAT_RGB;
+    img.format = alpha ? PNG_FORMAT_RGBA : PNG_FORMAT_RGB;
     img.flags = PNG_IMAGE_FLAG_FAST;  // frames are intermediate: speed over size
-    const int ok = png_image_write_to_stdio(&img, f, 0, rgb.data(), 0, nullptr);
+    const int ok = png_image_write_to_stdio(&img, f, 0, rows, 0, nullptr);
     const std::string message = img.message;
     png_image_free(&img);
     if (!ok && !message.empty()) throw IOError(path + ": PNG write failed: " + message);
     return ok != 0;
   });
+}
+
+void write_png_rgb(const std::string& path, const std::vector<unsigned char>& rgb, int w, int h) {
+  write_png_rows(path, rgb.data(), w, h, false);
 }
 
 std::string frame_name(int k) {
@@ -347,9 +375,24 @@ void prepare_frames_dir(const std::string& dir, int frames) {
 
 }  // namespace
 
+void write_png(const std::string& path, const Image& image) {
+  if (image.empty() || image.rgba.size() != static_cast<size_t>(image.width) * image.height * 4)
+    throw IOError(path + ": no image to write");
+  write_png_rows(path, image.rgba.data(), image.width, image.height, true);
+}
+
 RenderStats render_morph_frames(const Faces& F, const Points& pos_a, const Points& pos_b,
                                 const std::string& frames_dir, const RenderOptions& options) {
   render_detail::check_morph_input(F, pos_a, pos_b, "render_morph_frames");
+  MorphSurface surface;
+  surface.F = F, surface.pos_a = pos_a, surface.pos_b = pos_b;
+  return render_morph_frames(surface, frames_dir, options);
+}
+
+RenderStats render_morph_frames(const MorphSurface& surface, const std::string& frames_dir, const RenderOptions& options) {
+  const Faces& F = surface.F;
+  const Points &pos_a = surface.pos_a, &pos_b = surface.pos_b;
+  render_detail::check_surface(surface, "render_morph_frames");
   check_options(options);
   const int w = options.width, h = options.height;
   const auto t_setup = Clock::now();
@@ -380,22 +423,65 @@ RenderStats render_morph_frames(const Faces& F, const Points& pos_a, const Point
   const GLuint prog = link_program(gl);
   gl.UseProgram(prog);
 
-  // Vertex data: four float vec3 streams on attribute locations 0..3, and the faces as uint32.
-  const Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor> streams[4] = {
-      pos_a.cast<float>(), pos_b.cast<float>(), vertex_normals(pos_a, F).cast<float>(),
-      vertex_normals(pos_b, F).cast<float>()};
-  GLuint vao = 0, vbo[5] = {};
+  // Vertex data: float streams on attribute locations 0..7 (positions and normals vec3, colours
+  // vec4, texture coordinates vec2), and the faces as uint32. A look a side lacks is a constant:
+  // its colour RenderOptions::colour (white under its texture), its coordinates (0, 0).
+  using FloatRows = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const FloatRows streams[8] = {
+      pos_a.cast<float>(),
+      pos_b.cast<float>(),
+      (surface.nrm_a.rows() ? surface.nrm_a : vertex_normals(pos_a, F)).cast<float>(),
+      (surface.nrm_b.rows() ? surface.nrm_b : vertex_normals(pos_b, F)).cast<float>(),
+      surface.colour_a.cast<float>(),
+      surface.colour_b.cast<float>(),
+      surface.uv_a.cast<float>(),
+      surface.uv_b.cast<float>()};
+  const bool textured[2] = {surface.uv_a.rows() > 0 && surface.texture_a && !surface.texture_a->empty(),
+                            surface.uv_b.rows() > 0 && surface.texture_b && !surface.texture_b->empty()};
+  GLuint vao = 0, vbo[9] = {};
   gl.GenVertexArrays(1, &vao);
   gl.BindVertexArray(vao);
-  gl.GenBuffers(5, vbo);
-  for (GLuint loc = 0; loc < 4; ++loc) {
+  gl.GenBuffers(9, vbo);
+  for (GLuint loc = 0; loc < 8; ++loc) {
+    if (streams[loc].rows() == 0) {
+      const bool side_b = loc % 2 == 1;
+      if (loc < 6) {
+        const float white = textured[side_b] ? 1.0f : 0.0f;
+        gl.VertexAttrib4f(loc, white ? 1.0f : options.colour[0], white ? 1.0f : options.colour[1],
+                          white ? 1.0f : options.colour[2], 1.0f);
+      } else {
+        gl.VertexAttrib2f(loc, 0.0f, 0.0f);
+      }
+      continue;
+    }
     gl.BindBuffer(GL_ARRAY_BUFFER, vbo[loc]);
     gl.BufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(streams[loc].size() * sizeof(float)), streams[loc].data(), GL_STATIC_DRAW);
-    gl.VertexAttribPointer(loc, 3, GL_FLOAT, GL_FALSE, 0, nullptr);
+    gl.VertexAttribPointer(loc, static_cast<GLint>(streams[loc].cols()), GL_FLOAT, GL_FALSE, 0, nullptr);
     gl.EnableVertexAttribArray(loc);
   }
+  // Textures on units 0 (A) and 1 (B): trilinear, repeating (OBJ's default outside [0, 1]).
+  GLuint tex[2] = {};
+  glGenTextures(2, tex);
+  for (int side = 0; side < 2; ++side) {
+    const std::shared_ptr<const Image>& img = side ? surface.texture_b : surface.texture_a;
+    if (!textured[side]) continue;
+    gl.ActiveTexture(GL_TEXTURE0 + side);
+    glBindTexture(GL_TEXTURE_2D, tex[side]);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, img->width, img->height, 0, GL_RGBA, GL_UNSIGNED_BYTE, img->rgba.data());
+    gl.GenerateMipmap(GL_TEXTURE_2D);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);
+    check_gl("while uploading a texture");
+  }
+  gl.Uniform1i(gl.GetUniformLocation(prog, "image_a"), 0);
+  gl.Uniform1i(gl.GetUniformLocation(prog, "image_b"), 1);
+  gl.Uniform1i(gl.GetUniformLocation(prog, "textured_a"), textured[0] ? 1 : 0);
+  gl.Uniform1i(gl.GetUniformLocation(prog, "textured_b"), textured[1] ? 1 : 0);
   static_assert(sizeof(int) == sizeof(GLuint), "faces are uploaded as they are");
-  gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, vbo[4]);
+  gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, vbo[8]);
   gl.BufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(F.size() * sizeof(int)), F.data(), GL_STATIC_DRAW);
 
   const Camera cam = frame_both(pos_a, pos_b, options);
@@ -404,7 +490,6 @@ RenderStats render_morph_frames(const Faces& F, const Points& pos_a, const Point
   const Eigen::Vector3f light =
       Eigen::Vector3f(options.light_direction[0], options.light_direction[1], options.light_direction[2]).normalized();
   gl.Uniform3f(gl.GetUniformLocation(prog, "light_dir"), light.x(), light.y(), light.z());
-  gl.Uniform3f(gl.GetUniformLocation(prog, "base_colour"), options.colour[0], options.colour[1], options.colour[2]);
   gl.Uniform1f(gl.GetUniformLocation(prog, "ambient"), options.ambient);
   gl.Uniform1f(gl.GetUniformLocation(prog, "diffuse"), options.diffuse);
   gl.Uniform1f(gl.GetUniformLocation(prog, "specular"), options.specular);

@@ -7,8 +7,10 @@
 // - write_morph_glb(): glTF 2.0 binary with A as the base and B - A as one morph target, which
 //   glTF viewers and Blender play.
 #include <array>
+#include <memory>
 #include <string>
 
+#include "attributes.hpp"
 #include "mesh.hpp"
 
 namespace sm {
@@ -40,6 +42,30 @@ struct RenderStats {
   double time_png_s = 0;     ///< summed over frames: PNG encode, write, rename (on a worker thread, overlapping the next draw)
 };
 
+/// The two shapes of a morph on one set of faces, with what their surfaces look like, one value per
+/// vertex (the form the GPU and glTF take: a vertex on a texture seam is split, see morph_surface).
+/// At t the frame shows mix(pos_a, pos_b, t) coloured mix(look_a, look_b, t), where a side's look
+/// is its colour times its texture sample at its coordinates, whichever it has; a side with
+/// neither takes RenderOptions::colour (white under a texture of its own).
+struct MorphSurface {
+  Faces F;
+  Points pos_a, pos_b;
+  Points nrm_a, nrm_b;            ///< unit vertex normals; empty: computed from F and the positions
+  Colours colour_a, colour_b;     ///< #V x 4 or empty
+  TexCoords uv_a, uv_b;           ///< #V x 2 (OBJ convention, v up) or empty
+  std::shared_ptr<const Image> texture_a, texture_b;  ///< used with uv_a / uv_b
+  bool has_look() const { return colour_a.rows() || colour_b.rows() || uv_a.rows() || uv_b.rows(); }
+};
+
+/// The morph surface of a merged mesh: F with positions pos_a / pos_b and the attributes carried
+/// onto it (overlay.hpp: carry_attributes). Vertices are split where A's or B's texture
+/// coordinates differ between the corners of one vertex (a seam); the normals are nrm_a / nrm_b
+/// when given (e.g. the inputs' own normals carried onto the merged vertices, overlay.hpp:
+/// carry_vertex_values), else those of the unsplit mesh, so a seam shows no shading crease.
+/// Without attributes or normals the result is F and the positions as they are.
+MorphSurface morph_surface(const Faces& F, const Points& pos_a, const Points& pos_b, const SurfaceAttributes& a = {},
+                           const SurfaceAttributes& b = {}, const Points& nrm_a = {}, const Points& nrm_b = {});
+
 /// Renders frames_dir/frame_0000.png ... for t = k/(frames-1). pos_a/pos_b: #V x 3 on the same faces F.
 /// One camera frames the bounding sphere of A and B together for every frame. frames_dir is created
 /// if missing; older frame_NNNN.png files there with NNNN >= options.frames are removed, so the
@@ -50,12 +76,26 @@ struct RenderStats {
 /// message carries the GL info log).
 RenderStats render_morph_frames(const Faces& F, const Points& pos_a, const Points& pos_b,
                                 const std::string& frames_dir, const RenderOptions& options = {});
+/// The same for a surface with colours or textures (MorphSurface).
+RenderStats render_morph_frames(const MorphSurface& surface, const std::string& frames_dir, const RenderOptions& options = {});
 
 /// glTF 2.0 binary with base = A, one morph target = B - A (positions and normals), uint32
 /// indices, default weights [0], target name "B" (mesh.extras.targetNames) and an animation
 /// "morph" of the weight 0 -> 1 -> 0 over 4 s, so viewers that play animations show the morph.
 /// Written to a temporary name beside path and renamed. Throws InputError, IOError.
 void write_morph_glb(const std::string& path, const Faces& F, const Points& pos_a, const Points& pos_b);
+/// The same for a surface with a look: its colour (texture samples times vertex colours, per
+/// vertex) as COLOR_0 (float RGBA) of the base and look_b - look_a as the morph target's COLOR_0, so
+/// viewers that morph colours (three.js) blend it with the shape; texture coordinates as
+/// TEXCOORD_0 (A) and TEXCOORD_1 (B) in glTF's convention (v down).
+void write_morph_glb(const std::string& path, const MorphSurface& surface);
+
+/// Per-vertex colour of one side of a surface at its vertices (what COLOR_0 holds): colour times
+/// texture sample (bilinear), or `fallback` where the side has neither.
+Colours baked_colours(const MorphSurface& surface, bool side_b, const std::array<float, 3>& fallback);
+
+/// Writes an image as an 8-bit RGBA PNG, through a temporary file renamed into place. Throws IOError.
+void write_png(const std::string& path, const Image& image);
 
 /// Animated GIF from frames_dir/frame_*.png (in frame-number order, looping) with ImageMagick.
 /// Throws InputError when there are no frames, IOError naming gif_path when `convert` is missing

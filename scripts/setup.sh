@@ -6,7 +6,7 @@ set -euo pipefail
 PACKAGES=(
   build-essential cmake ninja-build pkg-config git
   coinor-libipopt-dev libnlopt-cxx-dev libceres-dev libeigen3-dev libopenmesh-dev
-  libosmesa6-dev libpng-dev libbenchmark-dev libgtest-dev libgmock-dev libcli11-dev
+  libosmesa6-dev libpng-dev libstb-dev libbenchmark-dev libgtest-dev libgmock-dev libcli11-dev
   nlohmann-json3-dev libqhull-dev libcgal-dev libtinygltf-dev gnuplot-nox libcgal-demo
   imagemagick  # morph.gif from the rendered frames (render/gif.cpp runs `convert`)
 )

@@ -31,6 +31,9 @@ sm_unit_test(test_features SOURCES test_features.cpp LIBS sm_features_guided sm_
 # Morph renderer (OSMesa frames, GIF, glTF); reads its outputs back with libpng and tinygltf.
 sm_unit_test(test_render SOURCES test_render.cpp LIBS sm_render PNG::PNG TinyGLTF::TinyGLTF)
 
+# Colours and textures: readers, writers, carrying onto the merged mesh, frames and glTF colours.
+sm_unit_test(test_attributes SOURCES test_attributes.cpp LIBS sm_overlay sm_render PNG::PNG TinyGLTF::TinyGLTF)
+
 # Overlay of two spherical maps; checked against CGAL's arrangement of geodesic arcs.
 sm_unit_test(test_overlay SOURCES test_overlay.cpp LIBS sm_overlay sm_starts)
 sm_unit_test(test_overlay_cgal SOURCES test_overlay_cgal.cpp LIBS sm_overlay CGAL::CGAL)

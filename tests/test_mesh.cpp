@@ -279,7 +279,11 @@ TEST_F(MeshInput, ObjFacesAreNeverDropped) {
   const std::string f = "f 1 3 5\nf 3 2 5\nf 2 4 5\nf 4 1 5\nf 3 1 6\nf 2 3 6\nf 4 2 6\nf 1 4 6\n";
   EXPECT_EQ(load_and_check_mesh(write("ok.obj", v + f)).mesh.num_faces(), 8);
   // negative (relative) indices and v/vt/vn corners
-  EXPECT_EQ(load_and_check_mesh(write("rel.obj", v + "f -6/1/1 -4//2 -2\n" + f.substr(8))).mesh.num_faces(), 8);
+  EXPECT_EQ(load_and_check_mesh(write("rel.obj", v + "vt 0 0\nvn 0 0 1\nf -6/1/1 -4/1/1 -2/-1/1\n" + f.substr(8))).mesh.num_faces(), 8);
+  EXPECT_EQ(load_and_check_mesh(write("vn.obj", v + "vn 0 0 1\nf -6//1 -4//1 -2//1\n" + f.substr(8))).mesh.num_faces(), 8);
+  // texture coordinate references are checked like vertex references
+  expect_refused(write("vt.obj", v + "f -6/1/1 -4//2 -2\n" + f.substr(8)), "texture coordinate 1, out of range");
+  expect_refused(write("vt2.obj", v + "vt 0 0\nf 1/1 3 5\n" + f.substr(8)), "some corners only");
   expect_refused(write("two.obj", v + f + "f 1 2\n"), "2 corners");
   expect_refused(write("zero.obj", v + "f 0 3 5\n" + f.substr(8)), "OBJ indices start at 1");
   expect_refused(write("float.obj", v + "f 1 3.5 5\n" + f.substr(8)), "malformed vertex index '3.5'");
