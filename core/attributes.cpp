@@ -59,7 +59,7 @@ Eigen::Vector4d sample_image(const Image& image, double u, double v) {
   auto wrap = [](long i, int n) { return static_cast<int>(((i % n) + n) % n); };
   const int x0 = wrap(static_cast<long>(fx), w), x1 = wrap(static_cast<long>(fx) + 1, w);
   const int y0 = wrap(static_cast<long>(fy), h), y1 = wrap(static_cast<long>(fy) + 1, h);
-  auto texel = [&](int xi, int yi) {
+  auto texel = [&](int xi, int yi) -> Eigen::Vector4d {  // a value: an Eigen expression would outlive its operands
     const std::uint8_t* p = image.rgba.data() + (static_cast<size_t>(yi) * w + xi) * 4;
     return Eigen::Vector4d(p[0], p[1], p[2], p[3]) / 255.0;
   };

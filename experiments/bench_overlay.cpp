@@ -9,6 +9,8 @@
 //  - BM_OverlayBumpy/la/lb: A = bumpy sphere of level la, B = bumpy sphere of level lb (another
 //    seed) turned by the same rotation, both with their central projections. Levels 3..6 (1280 ..
 //    81920 faces); 6/6 is the "two ~100k-face maps" case (target < 5 s).
+//  - BM_CarryAttributes/la/lb: carry_attributes (colours + per-corner coordinates with a seam, on
+//    both sides) on the BM_OverlayBumpy pairs, the overlay itself not timed.
 //  - BM_OverlaySelf/l: an icosphere's map overlaid with itself: every vertex and edge coincide, so
 //    the first attempt fails and one small rotation resolves it (the cost of the degenerate path).
 // Maps are certified once per fixture; a benchmark reports an error instead of timing an invalid input.
@@ -129,6 +131,49 @@ void BM_OverlayBumpy(benchmark::State& state) {
 }
 void BM_OverlaySelf(benchmark::State& state) { run(state, self_pair(static_cast<int>(state.range(0)))); }
 
+// Colours and texture coordinates of a mesh, for the carrying benchmark: colours from position,
+// coordinates per corner from position with a seam on the plane x = 0 (faces whose centroid has
+// x < 0 take u + 0.5), so both kinds of attribute and a seam are carried.
+SurfaceAttributes synthetic_attributes(const TriMesh& m) {
+  SurfaceAttributes a;
+  const Eigen::RowVector3d lo = m.V.colwise().minCoeff(), span = m.V.colwise().maxCoeff() - lo;
+  a.colour.resize(m.num_vertices(), 4);
+  for (int i = 0; i < m.num_vertices(); ++i) {
+    const Eigen::RowVector3d x = (m.V.row(i) - lo).cwiseQuotient(span);
+    a.colour.row(i) << x.x(), x.y(), x.z(), 1.0;
+  }
+  TexCoords corner(3 * m.F.rows(), 2);
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+    const double west = (m.V.row(m.F(f, 0)) + m.V.row(m.F(f, 1)) + m.V.row(m.F(f, 2))).x() < 0 ? 0.5 : 0.0;
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::RowVector3d x = (m.V.row(m.F(f, k)) - lo).cwiseQuotient(span);
+      corner.row(3 * f + k) << x.y() + west, x.z();
+    }
+  }
+  index_corner_uv(corner, a.uv, a.uv_faces);
+  return a;
+}
+
+// carry_attributes alone (the overlay computed once, outside the timing), on the BM_OverlayBumpy
+// pairs: its time beside that benchmark's is what carrying adds to the overlay.
+void BM_CarryAttributes(benchmark::State& state) {
+  const Pair& p = bumpy_pair(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
+  if (!p.valid) return state.SkipWithError(p.error.c_str());
+  const OverlayResult r = overlay_spherical_meshes(p.a, p.sa, p.b, p.sb);
+  const SurfaceAttributes aa = synthetic_attributes(p.a), ab = synthetic_attributes(p.b);
+  MergedAttributes m;
+  for (auto _ : state) {
+    m = carry_attributes(r, p.a.F, aa, p.b.F, ab);
+    benchmark::DoNotOptimize(m.a.colour.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetComplexityN(static_cast<int64_t>(r.on_a.num_vertices()));
+  state.counters["V"] = r.on_a.num_vertices();
+  state.counters["F"] = r.on_a.num_faces();
+  state.counters["uv_rows_a"] = static_cast<double>(m.a.uv.rows());
+  state.counters["uv_rows_b"] = static_cast<double>(m.b.uv.rows());
+}
+
 }  // namespace
 
 BENCHMARK(BM_OverlayTubeBumpy)->Unit(benchmark::kMillisecond);
@@ -142,3 +187,10 @@ BENCHMARK(BM_OverlayBumpy)
     ->Unit(benchmark::kMillisecond)
     ->Complexity(benchmark::oN);
 BENCHMARK(BM_OverlaySelf)->Arg(3)->Arg(5)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_CarryAttributes)
+    ->Args({3, 4})
+    ->Args({4, 5})
+    ->Args({5, 5})
+    ->Args({6, 6})
+    ->Unit(benchmark::kMillisecond)
+    ->Complexity(benchmark::oN);

@@ -92,6 +92,38 @@ struct Case {
   sm::Points A, B;
 };
 
+// A checker image of size x size pixels in two colours (cells of 64 pixels).
+std::shared_ptr<const sm::Image> checker(int size, std::array<std::uint8_t, 3> c0, std::array<std::uint8_t, 3> c1) {
+  auto img = std::make_shared<sm::Image>();
+  img->width = img->height = size;
+  img->rgba.resize(static_cast<size_t>(size) * size * 4);
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x) {
+      const auto& c = ((x / 64 + y / 64) % 2) ? c1 : c0;
+      std::uint8_t* p = img->rgba.data() + (static_cast<size_t>(y) * size + x) * 4;
+      p[0] = c[0], p[1] = c[1], p[2] = c[2], p[3] = 255;
+    }
+  return img;
+}
+
+// The case with both shapes textured (the costlier look: two texture samples per fragment):
+// coordinates from each shape's positions (x, y over its bounding box, 4 repeats), 1024^2 checkers.
+sm::MorphSurface textured(const Case& c) {
+  sm::MorphSurface s;
+  s.F = c.F, s.pos_a = c.A, s.pos_b = c.B;
+  auto uv = [](const sm::Points& P) {
+    const Eigen::RowVector3d lo = P.colwise().minCoeff(), span = P.colwise().maxCoeff() - lo;
+    sm::TexCoords t(P.rows(), 2);
+    for (Eigen::Index i = 0; i < P.rows(); ++i)
+      t.row(i) << 4 * (P(i, 0) - lo.x()) / span.x(), 4 * (P(i, 1) - lo.y()) / span.y();
+    return t;
+  };
+  s.uv_a = uv(c.A), s.uv_b = uv(c.B);
+  s.texture_a = checker(1024, {230, 60, 50}, {250, 230, 80});
+  s.texture_b = checker(1024, {40, 90, 200}, {220, 220, 230});
+  return s;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -99,10 +131,12 @@ int main(int argc, char** argv) {
   std::string out = "results/bench_render.json", work;
   std::vector<int> sizes = {1024, 512};
   int frames = 30, repeats = 2;
+  bool with_textures = false;
   app.add_option("--out", out, "JSON record to write");
   app.add_option("--size", sizes, "frame width and height in pixels (several: one set of runs each)");
   app.add_option("--frames", frames, "frames per run");
   app.add_option("--repeats", repeats, "runs per configuration (the fastest is recorded)")->check(CLI::Range(1, 1000));
+  app.add_flag("--textured", with_textures, "also run every case with both shapes textured (1024^2 checker images)");
   app.add_option("--work", work, "directory for the frames (default: a temporary one, removed afterwards)");
   CLI11_PARSE(app, argc, argv);
   try {
@@ -141,13 +175,15 @@ int main(int argc, char** argv) {
   json record = {{"identity", identity()}, {"frames", frames}, {"repeats", repeats}, {"runs", json::array()}};
   record["load_average_before"] = load_average();
   for (const int size : sizes)
-  for (const Case& c : cases) {
+  for (const Case& c : cases)
+  for (const bool look : with_textures ? std::vector<bool>{false, true} : std::vector<bool>{false}) {
+    const sm::MorphSurface surface = look ? textured(c) : sm::MorphSurface{c.F, c.A, c.B, {}, {}, {}, {}, {}, {}, {}, {}};
     for (const int samples : {4, 0}) {
       sm::RenderOptions o;
       o.width = o.height = size;
       o.frames = frames;
       o.samples = samples;
-      const fs::path dir = work_dir / (c.name + "_" + std::to_string(size) + "_s" + std::to_string(samples));
+      const fs::path dir = work_dir / (c.name + (look ? "_textured_" : "_") + std::to_string(size) + "_s" + std::to_string(samples));
       sm::RenderStats st;
       double cpu_s = 0;
       json all_fps = json::array();
@@ -155,7 +191,7 @@ int main(int argc, char** argv) {
         sm::RenderStats s;
         const double cpu0 = cpu_seconds();
         try {
-          s = sm::render_morph_frames(c.F, c.A, c.B, dir.string(), o);
+          s = sm::render_morph_frames(surface, dir.string(), o);
         } catch (const std::exception& e) {
           std::cerr << "bench_render: " << c.name << ": " << e.what() << "\n";
           return 1;
@@ -168,6 +204,7 @@ int main(int argc, char** argv) {
       for (const auto& e : fs::directory_iterator(dir)) png_bytes += fs::file_size(e.path());
       json run = {{"case", c.name},
                   {"description", c.description},
+                  {"look", look ? "both shapes textured (1024^2 checkers, mixed by t)" : "plain colour"},
                   {"V", c.A.rows()},
                   {"F", c.F.rows()},
                   {"width", size},
@@ -187,8 +224,8 @@ int main(int argc, char** argv) {
                   {"cpu_s_per_frame", cpu_s / st.frames},
                   {"fps_with_png_all_runs", all_fps},
                   {"load_average_after", load_average()}};
-      std::printf("%4d^2 %-18s F=%6ld samples=%d  draw %6.1f ms  png %6.1f ms  -> %5.2f fps with PNG, %5.2f fps without, %.3f cpu s/frame [%s]\n",
-                  size, c.name.c_str(), static_cast<long>(c.F.rows()), st.samples, run["ms_per_frame_draw"].get<double>(),
+      std::printf("%4d^2 %-18s %s F=%6ld samples=%d  draw %6.1f ms  png %6.1f ms  -> %5.2f fps with PNG, %5.2f fps without, %.3f cpu s/frame [%s]\n",
+                  size, c.name.c_str(), look ? "textured" : "plain   ", static_cast<long>(c.F.rows()), st.samples, run["ms_per_frame_draw"].get<double>(),
                   run["ms_per_frame_png"].get<double>(), st.fps, run["fps_without_png"].get<double>(),
                   cpu_s / st.frames, st.gl_renderer.c_str());
       std::fflush(stdout);

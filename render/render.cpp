@@ -459,9 +459,11 @@ RenderStats render_morph_frames(const MorphSurface& surface, const std::string& 
     gl.VertexAttribPointer(loc, static_cast<GLint>(streams[loc].cols()), GL_FLOAT, GL_FALSE, 0, nullptr);
     gl.EnableVertexAttribArray(loc);
   }
-  // Textures on units 0 (A) and 1 (B): trilinear, repeating (OBJ's default outside [0, 1]).
+X
   GLuint tex[2] = {};
   glGenTextures(2, tex);
+  // Bilinear from the nearest mip level (trilinear cost ~15% more per frame on llvmpipe in
+  // bench_render --textured), repeating outside [0, 1] as OBJ's default.
   for (int side = 0; side < 2; ++side) {
     const std::shared_ptr<const Image>& img = side ? surface.texture_b : surface.texture_a;
     if (!textured[side]) continue;
@@ -470,7 +472,7 @@ RenderStats render_morph_frames(const MorphSurface& surface, const std::string& 
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
     glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, img->width, img->height, 0, GL_RGBA, GL_UNSIGNED_BYTE, img->rgba.data());
     gl.GenerateMipmap(GL_TEXTURE_2D);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_NEAREST);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);

@@ -71,9 +71,12 @@ Colours baked_colours(const MorphSurface& s, bool side_b, const std::array<float
   const Eigen::Index nv = s.pos_a.rows();
   Colours out(nv, 4);
   for (Eigen::Index v = 0; v < nv; ++v) {
-    Eigen::Vector4d c = colour.rows() ? Eigen::Vector4d(colour.row(v).transpose())
-                        : textured    ? Eigen::Vector4d::Ones()
-                                      : Eigen::Vector4d(fallback[0], fallback[1], fallback[2], 1.0);
+    Eigen::Vector4d c(fallback[0], fallback[1], fallback[2], 1.0);
+    if (colour.rows()) {
+      c = colour.row(v).transpose();
+    } else if (textured) {
+      c.setOnes();
+    }
     if (textured) c = c.cwiseProduct(sample_image(*texture, uv(v, 0), uv(v, 1)));
     out.row(v) = c.transpose();
   }

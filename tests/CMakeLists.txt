@@ -62,7 +62,7 @@ target_compile_definitions(test_cli PRIVATE SM_CLI="$<TARGET_FILE:spheremorph>")
 add_dependencies(test_cli spheremorph)
 
 # `spheremorph morph` end to end: outputs, merged meshes, stats, refusals.
-sm_unit_test(test_morph SOURCES test_morph.cpp LIBS sm_mesh nlohmann_json::nlohmann_json)
+sm_unit_test(test_morph SOURCES test_morph.cpp LIBS sm_mesh sm_render nlohmann_json::nlohmann_json)
 target_compile_definitions(test_morph PRIVATE SM_CLI="$<TARGET_FILE:spheremorph>")
 add_dependencies(test_morph spheremorph)
 

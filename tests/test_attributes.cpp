@@ -11,6 +11,7 @@
 #include <Eigen/Geometry>
 #include <tiny_gltf.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -396,6 +397,15 @@ TEST_F(Attributes, FramesAndGlbShowEachShapeWithItsOwnLook) {
       worst = std::max(worst, std::abs(base[4 * v + c] + delta[4 * v + c] - cb(v, c)));
     }
   EXPECT_LT(worst, 1e-6);
+  EXPECT_TRUE(ca.allFinite() && cb.allFinite());
+  EXPECT_TRUE(std::all_of(base.begin(), base.end(), [](float x) { return std::isfinite(x); }));
+  // independently: A's colour at a vertex is the checker sampled at its coordinates, B's its vertex colour
+  for (Eigen::Index v = 0; v < merged.pos_a.rows(); v += 37) {
+    const Eigen::Vector4d tex = sample_image(*aa.texture, merged.uv_a(v, 0), merged.uv_a(v, 1));
+    EXPECT_NEAR(base[4 * v + 0], tex[0], 1e-6) << v;
+    EXPECT_NEAR(base[4 * v + 3], 1.0, 1e-6) << v;
+    EXPECT_NEAR(base[4 * v + 1] + delta[4 * v + 1], merged.colour_b(v, 1), 1e-6) << v;
+  }
 }
 
 }  // namespace

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "mesh_io.hpp"
+#include "render.hpp"
 #include "shapes.hpp"
 #include "program_test.hpp"
 #include "topology.hpp"
@@ -37,7 +38,8 @@ class Morph : public sm::testing::ProgramTest {
   // No morph output (and no staging directory) in dir.
   static void expect_no_outputs(const fs::path& dir) {
     for (const char* n :
-         {"merged_a.obj", "merged_b.obj", "a_on_b.csv", "b_on_a.csv", "morph.glb", "frames", "morph.gif", "stats.json"})
+         {"merged_a.obj", "merged_b.obj", "merged_a.mtl", "merged_b.mtl", "texture_a.png", "texture_b.png", "a_on_b.csv",
+          "b_on_a.csv", "morph.glb", "frames", "morph.gif", "stats.json"})
       EXPECT_FALSE(fs::exists(dir / n)) << (dir / n);
     if (!fs::is_directory(dir)) return;
     for (const auto& e : fs::directory_iterator(dir)) {
@@ -124,6 +126,66 @@ TEST_F(Morph, WritesEveryOutputWithConsistentMergedMeshes) {
   const TriMesh ca = load_and_check_mesh(p("a.off")).mesh, cb = load_and_check_mesh(p("b.obj")).mesh;
   check_correspondence_file(out + "/a_on_b.csv", ca, cb, mb, 0);
   check_correspondence_file(out + "/b_on_a.csv", cb, ca, ma, ca.num_vertices());
+}
+
+// Colours and a texture through the morph: A textured (coordinates linear in position, a checker
+// image), B with vertex colours linear in position; the merged meshes carry both exactly (up to the
+// 17 digits written), texture_a.png and merged_a.mtl come with merged_a.obj, morph.glb has colours,
+// and a texture that has gone missing is refused by name with no outputs.
+TEST_F(Morph, ColoursAndTexturesAreCarriedOntoTheMergedMeshes) {
+  const TriMesh a = shapes::icosphere(2);
+  TriMesh b = shapes::bumpy_sphere(2, 0.2, 4);
+  auto uv_of = [](const Eigen::RowVector3d& x) { return Eigen::RowVector2d(0.5 + 0.4 * x.x(), 0.5 + 0.4 * x.y()); };
+  auto colour_of = [](const Eigen::RowVector3d& x) {
+    return Eigen::RowVector4d(0.5 + 0.3 * x.x(), 0.5 + 0.3 * x.y(), 0.5 + 0.3 * x.z(), 1.0);
+  };
+  SurfaceAttributes ta, cb;
+  ta.uv.resize(a.num_vertices(), 2);
+  for (int i = 0; i < a.num_vertices(); ++i) ta.uv.row(i) = uv_of(a.V.row(i));
+  ta.uv_faces = a.F;
+  Image img;
+  img.width = img.height = 32;
+  img.rgba.assign(32 * 32 * 4, 255);
+  for (size_t k = 0; k < img.rgba.size(); k += 4) img.rgba[k] = static_cast<std::uint8_t>((k / 4 % 32 / 4 + k / 4 / 32 / 4) % 2 * 255);
+  write_png(p("checker.png"), img);
+  write_mesh(p("tex.obj"), a, &ta, "checker.png");
+  cb.colour.resize(b.num_vertices(), 4);
+  for (int i = 0; i < b.num_vertices(); ++i) cb.colour.row(i) = colour_of(b.V.row(i) * 0.7);
+  write_mesh(p("col.off"), b, &cb);
+
+  const std::string out = p("tex_out");
+  ASSERT_EQ(run("morph " + p("tex.obj") + " " + p("col.off") + " -o " + out + " --frames 3 --size 64x64 -q"), 0) << out_;
+  for (const char* n : {"merged_a.obj", "merged_a.mtl", "texture_a.png", "merged_b.obj", "morph.glb"})
+    EXPECT_TRUE(fs::exists(fs::path(out) / n)) << n;
+  EXPECT_FALSE(fs::exists(fs::path(out) / "texture_b.png"));
+  SurfaceAttributes ma, mb;
+  const TriMesh merged_a = read_mesh(out + "/merged_a.obj", nullptr, &ma), merged_b = read_mesh(out + "/merged_b.obj", nullptr, &mb);
+  ASSERT_TRUE(ma.has_texture());
+  EXPECT_EQ(ma.texture->width, 32);
+  ASSERT_TRUE(mb.has_colour());
+  EXPECT_FALSE(ma.has_colour() || mb.has_uv());
+  double worst_uv = 0, worst_colour = 0;
+  for (Eigen::Index f = 0; f < merged_a.F.rows(); ++f)
+    for (int k = 0; k < 3; ++k)
+      worst_uv = std::max(worst_uv, (ma.uv.row(ma.uv_faces(f, k)) - uv_of(merged_a.V.row(merged_a.F(f, k)))).cwiseAbs().maxCoeff());
+  for (int v = 0; v < merged_b.num_vertices(); ++v)
+    worst_colour = std::max(worst_colour, (mb.colour.row(v) - colour_of(merged_b.V.row(v) * 0.7)).cwiseAbs().maxCoeff());
+  EXPECT_LT(worst_uv, 1e-12);
+  EXPECT_LT(worst_colour, 1e-12);
+  std::ifstream in(out + "/stats.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_NE(j["merged"]["attributes_a"].get<std::string>().find("texture 32 x 32"), std::string::npos) << j["merged"];
+  EXPECT_NE(j["merged"]["attributes_b"].get<std::string>().find("vertex colours"), std::string::npos) << j["merged"];
+  std::ifstream glb(out + "/morph.glb", std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(glb)), std::istreambuf_iterator<char>());
+  EXPECT_NE(bytes.find("COLOR_0"), std::string::npos);
+
+  fs::remove(p("checker.png"));
+  const std::string out2 = p("tex_out2");
+  EXPECT_EQ(run("morph " + p("tex.obj") + " " + p("col.off") + " -o " + out2 + " --frames 3 --size 64x64 -q"), 2) << out_;
+  EXPECT_NE(out_.find("checker.png"), std::string::npos) << out_;
+  EXPECT_NE(out_.find("no such file"), std::string::npos) << out_;
+  expect_no_outputs(out2);
 }
 
 TEST_F(Morph, RemovesTheStagingDirectoriesOfMorphsThatNoLongerRun) {
