@@ -459,7 +459,7 @@ RenderStats render_morph_frames(const MorphSurface& surface, const std::string& 
     gl.VertexAttribPointer(loc, static_cast<GLint>(streams[loc].cols()), GL_FLOAT, GL_FALSE, 0, nullptr);
     gl.EnableVertexAttribArray(loc);
   }
-X
+  // Textures on units 0 (A) and 1 (B).
   GLuint tex[2] = {};
   glGenTextures(2, tex);
   // Bilinear from the nearest mip level (trilinear cost ~15% more per frame on llvmpipe in
