@@ -936,6 +936,9 @@ void write_mesh(const std::string& path, const TriMesh& mesh, const SurfaceAttri
   const SurfaceAttributes& at = attributes ? *attributes : none;
   check_attributes(at, mesh.num_vertices(), mesh.F, path + " (attributes to write)");
   const bool colour = at.has_colour(), uv = at.has_uv();
+  // OBJ and OFF: alpha written only when some vertex is not opaque (`v x y z r g b` is what most
+  // programs read)
+  const bool opaque = !colour || at.colour.col(3).minCoeff() >= 1;
   if (ext == ".off" && uv && at.uv_faces != mesh.F)
     throw IOError(path + ": OFF cannot hold per-corner texture coordinates (a texture seam); write .obj or .ply");
   const bool texture = uv && !texture_file.empty();
@@ -969,7 +972,7 @@ void write_mesh(const std::string& path, const TriMesh& mesh, const SurfaceAttri
         ok = ok && std::fprintf(f, " %d %d %d %d", byte(at.colour(i, 0)), byte(at.colour(i, 1)), byte(at.colour(i, 2)),
                                 byte(at.colour(i, 3))) > 0;
       else if (colour)
-        for (int c = 0; c < 4 && ok; ++c) ok = std::fprintf(f, " %s", real_token(at.colour(i, c)).c_str()) > 0;
+        for (int c = 0; c < (opaque ? 3 : 4) && ok; ++c) ok = std::fprintf(f, " %s", real_token(at.colour(i, c)).c_str()) > 0;
       if (uv && ext == ".off") {  // per vertex (checked above): the coordinate of any corner of the vertex
         const long t = i < at.uv.rows() ? i : 0;  // uv_faces == F: the vertex's own row
         ok = ok && std::fprintf(f, " %.17g %.17g", at.uv(t, 0), at.uv(t, 1)) > 0;

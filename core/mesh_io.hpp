@@ -42,8 +42,8 @@ TriMesh read_mesh(const std::string& path, ReadInfo* info = nullptr, SurfaceAttr
 /// the target and renamed into place only when complete, so a failure leaves no partial file.
 /// Throws IOError.
 ///
-/// With attributes (checked against the mesh): colours as OBJ `v x y z r g b a`, COFF or PLY
-/// uchar red green blue alpha; texture coordinates as OBJ `vt` + `f v/vt` (PLY: a face list
+/// With attributes (checked against the mesh): colours as OBJ `v x y z r g b [a]` or COFF (alpha
+/// only when some vertex is not opaque) or PLY uchar red green blue alpha; texture coordinates as OBJ `vt` + `f v/vt` (PLY: a face list
 /// texcoord; OFF cannot hold per-corner coordinates and is refused); a texture as OBJ
 /// `mtllib NAME.mtl` with `map_Kd` (PLY: `comment TextureFile`), the .mtl written beside the OBJ and
 /// the image referred to by texture_file, relative to the mesh's folder when it lies inside it.
