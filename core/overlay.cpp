@@ -52,6 +52,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <random>
@@ -522,45 +523,102 @@ OverlayResult overlay_spherical_meshes(const TriMesh& a, const Points& sphere_a,
 
 namespace {
 
-Eigen::MatrixXd carry_rows(const Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor>& source, const Points& weight,
-                           const Eigen::MatrixXd& values) {
-  Eigen::MatrixXd out(source.rows(), values.cols());
-  for (Eigen::Index m = 0; m < source.rows(); ++m)
-    out.row(m) = weight(m, 0) * values.row(source(m, 0)) + weight(m, 1) * values.row(source(m, 1)) +
-                 weight(m, 2) * values.row(source(m, 2));
+using Sources = Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor>;
+
+// Row m of the result: sum_k weight(m, k) * values.row(source(m, k)), on row-major storage.
+template <int C>
+Eigen::Matrix<double, Eigen::Dynamic, C, Eigen::RowMajor> carry_rows(
+    const Sources& source, const Points& weight, const Eigen::Matrix<double, Eigen::Dynamic, C, Eigen::RowMajor>& values) {
+  Eigen::Matrix<double, Eigen::Dynamic, C, Eigen::RowMajor> out(source.rows(), values.cols());
+  const Eigen::Index nc = values.cols();
+  for (Eigen::Index m = 0; m < source.rows(); ++m) {
+    const double* v0 = values.data() + nc * source(m, 0);
+    const double* v1 = values.data() + nc * source(m, 1);
+    const double* v2 = values.data() + nc * source(m, 2);
+    const double w0 = weight(m, 0), w1 = weight(m, 1), w2 = weight(m, 2);
+    double* o = out.data() + nc * m;
+    for (Eigen::Index c = 0; c < nc; ++c) o[c] = w0 * v0[c] + w1 * v1[c] + w2 * v2[c];
+  }
   return out;
 }
 
 // One side's attributes on the merged mesh (see carry_attributes).
-SurfaceAttributes carry_side(const OverlayResult& o, const Faces& F, const SurfaceAttributes& in,
-                             const Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor>& source, const Points& weight,
-                             const std::vector<int>& face_of) {
+// Texture coordinates: a vertex of the input whose corners all have the same coordinates is off any
+// seam; a merged vertex whose sources (with nonzero weight) are all off seams has one value,
+// computed once into row m of the output (sequential passes; a corner's row is then its vertex's).
+// The corners of the other merged vertices take their value from the containing face's corners:
+// such a corner's value depends only on its vertex m and which coordinate rows its sources have in
+// that face (its key); corners with the same (m, key) share one row, appended after the first nv.
+SurfaceAttributes carry_side(const OverlayResult& o, const Faces& F, const SurfaceAttributes& in, const Sources& source,
+                             const Points& weight, const std::vector<int>& face_of) {
   SurfaceAttributes out;
   out.material = in.material;
   out.texture = in.texture;
   const Eigen::Index nv = source.rows(), nf = o.on_a.F.rows();
   if (in.has_colour())  // clamped: rounding of a convex combination
-    out.colour = carry_rows(source, weight, Eigen::MatrixXd(in.colour)).cwiseMax(0.0).cwiseMin(1.0);
-  if (in.has_uv()) {
-    TexCoords corner_uv(3 * nf, 2);
-    for (Eigen::Index f = 0; f < nf; ++f) {
-      const int g = face_of[static_cast<size_t>(f)];  // the input face containing merged face f
-      for (int k = 0; k < 3; ++k) {
-        const int m = o.on_a.F(f, k);
-        Eigen::RowVector2d uv(0, 0);
-        for (int j = 0; j < 3; ++j) {
-          const double w = weight(m, j);
-          if (w == 0) continue;
-          int slot = 0;
-          while (slot < 3 && F(g, slot) != source(m, j)) ++slot;
-          if (slot == 3) throw std::logic_error("carry_attributes: a merged vertex's source is not a corner of its face");
-          uv += w * in.uv.row(in.uv_faces(g, slot));
-        }
-        corner_uv.row(3 * f + k) = uv;
-      }
+    out.colour = carry_rows<4>(source, weight, in.colour).cwiseMax(0.0).cwiseMin(1.0);
+  if (!in.has_uv()) return out;
+  // The input's seam vertices and every other vertex's one coordinate row.
+  const Eigen::Index ni = F.maxCoeff() + 1;
+  std::vector<int> vertex_row(static_cast<size_t>(ni), -1);
+  std::vector<char> input_seam(static_cast<size_t>(ni), 0);
+  for (Eigen::Index g = 0; g < F.rows(); ++g)
+    for (int k = 0; k < 3; ++k) {
+      int& r = vertex_row[static_cast<size_t>(F(g, k))];
+      const int t = in.uv_faces(g, k);
+      if (r < 0) r = t;
+      else if (r != t && in.uv.row(r) != in.uv.row(t)) input_seam[static_cast<size_t>(F(g, k))] = 1;
     }
-    index_corner_uv(corner_uv, out.uv, out.uv_faces);
+  std::vector<double> uv(2 * static_cast<size_t>(nv));
+  std::vector<char> seam(static_cast<size_t>(nv), 0);
+  for (Eigen::Index m = 0; m < nv; ++m) {
+    double u = 0, v = 0;
+    for (int j = 0; j < 3; ++j) {
+      const double w = weight(m, j);
+      if (w == 0) continue;
+      const int src = source(m, j);
+      if (input_seam[static_cast<size_t>(src)]) seam[static_cast<size_t>(m)] = 1;
+      const int r = vertex_row[static_cast<size_t>(src)];
+      u += w * in.uv(r, 0), v += w * in.uv(r, 1);
+    }
+    uv[2 * static_cast<size_t>(m)] = u, uv[2 * static_cast<size_t>(m) + 1] = v;
   }
+  out.uv_faces = o.on_a.F;  // off seams: a corner's row is its merged vertex
+  using Key = std::array<int, 3>;  // per source: its coordinate row in the containing face, -1 when its weight is 0
+  std::vector<std::pair<Key, int>> rows;  // the seam vertices' (key, row), chained per vertex
+  std::vector<int> head(static_cast<size_t>(nv), -1), next;
+  for (Eigen::Index f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int m = o.on_a.F(f, k);
+      if (!seam[static_cast<size_t>(m)]) continue;
+      const int g = face_of[static_cast<size_t>(f)];  // the input face containing merged face f
+      Key key = {-1, -1, -1};
+      for (int j = 0; j < 3; ++j) {
+        if (weight(m, j) == 0) continue;
+        int slot = 0;
+        while (slot < 3 && F(g, slot) != source(m, j)) ++slot;
+        if (slot == 3) throw std::logic_error("carry_attributes: a merged vertex's source is not a corner of its face");
+        key[static_cast<size_t>(j)] = in.uv_faces(g, slot);
+      }
+      int row = -1;
+      for (int q = head[static_cast<size_t>(m)]; q >= 0 && row < 0; q = next[static_cast<size_t>(q)])
+        if (rows[static_cast<size_t>(q)].first == key) row = rows[static_cast<size_t>(q)].second;
+      if (row < 0) {
+        row = static_cast<int>(uv.size() / 2);
+        double u = 0, v = 0;
+        for (int j = 0; j < 3; ++j)
+          if (key[static_cast<size_t>(j)] >= 0) {
+            u += weight(m, j) * in.uv(key[static_cast<size_t>(j)], 0);
+            v += weight(m, j) * in.uv(key[static_cast<size_t>(j)], 1);
+          }
+        uv.push_back(u), uv.push_back(v);
+        rows.emplace_back(key, row);
+        next.push_back(head[static_cast<size_t>(m)]);
+        head[static_cast<size_t>(m)] = static_cast<int>(rows.size()) - 1;
+      }
+      out.uv_faces(f, k) = row;
+    }
+  out.uv = Eigen::Map<const TexCoords>(uv.data(), static_cast<Eigen::Index>(uv.size() / 2), 2);
   return out;
 }
 
@@ -571,7 +629,8 @@ Eigen::MatrixXd carry_vertex_values(const OverlayResult& o, bool side_b, const E
   if (values.rows() != n)
     throw std::invalid_argument("carry_vertex_values: " + std::to_string(values.rows()) + " rows for the " + std::to_string(n) +
                                 " vertices of " + (side_b ? "B" : "A"));
-  return side_b ? carry_rows(o.b_source, o.b_weight, values) : carry_rows(o.a_source, o.a_weight, values);
+  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rows = values;
+  return side_b ? carry_rows<Eigen::Dynamic>(o.b_source, o.b_weight, rows) : carry_rows<Eigen::Dynamic>(o.a_source, o.a_weight, rows);
 }
 
 MergedAttributes carry_attributes(const OverlayResult& o, const Faces& faces_a, const SurfaceAttributes& attributes_a,
