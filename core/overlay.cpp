@@ -561,14 +561,18 @@ SurfaceAttributes carry_side(const OverlayResult& o, const Faces& F, const Surfa
   // The input's seam vertices and every other vertex's one coordinate row.
   const Eigen::Index ni = F.maxCoeff() + 1;
   std::vector<int> vertex_row(static_cast<size_t>(ni), -1);
-  std::vector<char> input_seam(static_cast<size_t>(ni), 0);
+  std::vector<char> input_seam(static_cast<size_t>(ni), 0), seam_face(static_cast<size_t>(F.rows()), 0);
+  bool any_seam = false;
   for (Eigen::Index g = 0; g < F.rows(); ++g)
     for (int k = 0; k < 3; ++k) {
       int& r = vertex_row[static_cast<size_t>(F(g, k))];
       const int t = in.uv_faces(g, k);
       if (r < 0) r = t;
-      else if (r != t && in.uv.row(r) != in.uv.row(t)) input_seam[static_cast<size_t>(F(g, k))] = 1;
+      else if (r != t && in.uv.row(r) != in.uv.row(t)) input_seam[static_cast<size_t>(F(g, k))] = 1, any_seam = true;
     }
+  for (Eigen::Index g = 0; g < F.rows() && any_seam; ++g)  // the faces whose merged faces may have seam corners
+    seam_face[static_cast<size_t>(g)] = input_seam[static_cast<size_t>(F(g, 0))] || input_seam[static_cast<size_t>(F(g, 1))] ||
+                                        input_seam[static_cast<size_t>(F(g, 2))];
   std::vector<double> uv(2 * static_cast<size_t>(nv));
   std::vector<char> seam(static_cast<size_t>(nv), 0);
   for (Eigen::Index m = 0; m < nv; ++m) {
@@ -587,11 +591,12 @@ SurfaceAttributes carry_side(const OverlayResult& o, const Faces& F, const Surfa
   using Key = std::array<int, 3>;  // per source: its coordinate row in the containing face, -1 when its weight is 0
   std::vector<std::pair<Key, int>> rows;  // the seam vertices' (key, row), chained per vertex
   std::vector<int> head(static_cast<size_t>(nv), -1), next;
-  for (Eigen::Index f = 0; f < nf; ++f)
+  for (Eigen::Index f = 0; f < nf && any_seam; ++f) {
+    const int g = face_of[static_cast<size_t>(f)];  // the input face containing merged face f
+    if (!seam_face[static_cast<size_t>(g)]) continue;  // a seam vertex's sources are corners of g
     for (int k = 0; k < 3; ++k) {
       const int m = o.on_a.F(f, k);
       if (!seam[static_cast<size_t>(m)]) continue;
-      const int g = face_of[static_cast<size_t>(f)];  // the input face containing merged face f
       Key key = {-1, -1, -1};
       for (int j = 0; j < 3; ++j) {
         if (weight(m, j) == 0) continue;
@@ -618,6 +623,7 @@ SurfaceAttributes carry_side(const OverlayResult& o, const Faces& F, const Surfa
       }
       out.uv_faces(f, k) = row;
     }
+  }
   out.uv = Eigen::Map<const TexCoords>(uv.data(), static_cast<Eigen::Index>(uv.size() / 2), 2);
   return out;
 }
