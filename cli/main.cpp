@@ -16,6 +16,7 @@
 #include "morph.hpp"
 #include "pipeline.hpp"
 #include "timing.hpp"
+#include "viewer_page.hpp"
 
 namespace {
 
@@ -255,7 +256,7 @@ int cmd_param(const ParamArgs& a) {
 struct MorphArgs {
   std::string a, b, dir, sphere_a, sphere_b, size = "512x512";
   int frames = RenderOptions{}.frames;
-  bool no_render = false, no_gif = false;
+  bool no_render = false, no_gif = false, no_viewer = false;
   std::string features, landmarks, feature_mode = "elastic";
   double landmark_weight = features::GuidedOptions{}.landmark_weight;
 };
@@ -318,6 +319,7 @@ int cmd_morph(const MorphArgs& m, const ParamArgs& pa) {
   req.render.frames = m.frames;
   req.render_frames = !m.no_render;
   req.make_gif = !m.no_gif;
+  req.write_viewer = !m.no_viewer;
   req.features = feature_request(m, req.param);
   Progress progress(!pa.quiet && isatty(STDERR_FILENO));
   req.param.solver_options.progress = [&progress](const IterationRecord& r) { progress(r); };
@@ -326,6 +328,7 @@ int cmd_morph(const MorphArgs& m, const ParamArgs& pa) {
   progress.done();
   if (!pa.quiet) {
     for (const auto& w : run.warnings) std::cerr << "spheremorph: warning: " << w << "\n";
+    if (!run.viewer_note.empty()) std::cerr << "spheremorph: note: " << run.viewer_note << "\n";
     const OverlayResult& o = run.overlay;
     std::cerr << "spheremorph: morph " << m.a << " (|V|=" << run.a.input.mesh.num_vertices() << ") -> " << m.b
               << " (|V|=" << run.b.input.mesh.num_vertices() << "): merged |V|=" << o.on_a.num_vertices()
@@ -385,6 +388,10 @@ int main(int argc, char** argv) {
   morph->add_option("--sphere-b", ma.sphere_b, "precomputed certified spherical map of B");
   morph->add_flag("--no-render", ma.no_render, "skip the frames and the GIF");
   morph->add_flag("--no-gif", ma.no_gif, "skip the GIF (frames are still rendered)");
+  morph->add_flag("--no-viewer", ma.no_viewer,
+                  std::string("skip viewer.html, the interactive viewer (three.js; opens offline from file://). ") +
+                      (viewer_template().empty() ? "Not in this build, which has no viewer template: " + std::string(viewer_template_missing())
+                                                 : "This build has its template (viewer/)."));
   morph->add_option("--features", ma.features,
                     "feature pairs guiding B's map: none, auto (detected and matched), landmarks (--landmarks), both "
                     "[default: none, or landmarks when --landmarks is given]")

@@ -16,6 +16,7 @@
 #include "errors.hpp"
 #include "mesh_io.hpp"
 #include "timing.hpp"
+#include "viewer_page.hpp"
 
 namespace sm {
 namespace {
@@ -23,8 +24,8 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 // The names run_morph writes (stats.json last: it marks a complete morph).
-const char* const kOutputs[] = {"merged_a.obj", "merged_b.obj", "a_on_b.csv", "b_on_a.csv",
-                                "morph.glb",    "frames",       "morph.gif"};
+const char* const kOutputs[] = {"merged_a.obj",  "merged_b.obj", "a_on_b.csv", "b_on_a.csv", "morph.glb",
+                                "sphere_a.glb",  "sphere_b.glb", "viewer.html", "frames",     "morph.gif"};
 const char* const kStats = "stats.json";
 const char* const kStagingPrefix = ".morph-staging-";
 
@@ -133,6 +134,28 @@ void write_correspondence(const std::string& path, const std::vector<int>& face,
     }
     return ok;
   });
+}
+
+// The viewer page's data: the glTF files, the frames' camera, and what the morph was.
+ViewerPage viewer_page(const MorphRun& run, const MorphRequest& req, std::string morph, std::string sphere_a,
+                       std::string sphere_b) {
+  ViewerPage page;
+  page.title = fs::path(run.a.path).filename().string() + " \u2192 " + fs::path(run.b.path).filename().string();
+  page.morph_glb = std::move(morph);
+  page.sphere_a_glb = std::move(sphere_a);
+  page.sphere_b_glb = std::move(sphere_b);
+  page.camera = req.render;
+  const OverlayResult& o = run.overlay;
+  auto side = [](const MorphSide& s) {
+    return s.path + " (|V|=" + std::to_string(s.input.mesh.num_vertices()) + ", |F|=" +
+           std::to_string(s.input.mesh.num_faces()) + "; map: " + s.source + ")";
+  };
+  page.details = {{"A (t = 0)", side(run.a)},
+                  {"B (t = 1)", side(run.b)},
+                  {"merged", "|V|=" + std::to_string(o.on_a.num_vertices()) + ", |F|=" + std::to_string(o.on_a.num_faces()) +
+                                 ", crossings K=" + std::to_string(o.num_intersections)},
+                  {"revision", run_identity().value("revision", std::string("unknown"))}};
+  return page;
 }
 
 // Removes a directory this run created if the run fails before putting anything in it.
@@ -262,8 +285,27 @@ MorphRun run_morph(const std::string& path_a, const std::string& path_b, const s
   write_mesh((st / "merged_b.obj").string(), run.overlay.on_b);
   write_correspondence((st / "a_on_b.csv").string(), run.overlay.a_in_b_face, run.overlay.a_in_b_bary);
   write_correspondence((st / "b_on_a.csv").string(), run.overlay.b_in_a_face, run.overlay.b_in_a_bary);
-  write_morph_glb((st / "morph.glb").string(), run.overlay.on_a.F, run.overlay.on_a.V, run.overlay.on_b.V);
+  std::string morph_bytes = morph_glb(run.overlay.on_a.F, run.overlay.on_a.V, run.overlay.on_b.V);
+  std::string sphere_a = morph_glb(run.a.input.mesh.F, run.a.sphere, run.a.input.mesh.V, "sphere_a", "A");
+  std::string sphere_b = morph_glb(run.b.input.mesh.F, run.b.sphere, run.b.input.mesh.V, "sphere_b", "B");
+  write_text_file((st / "morph.glb").string(), morph_bytes);
+  write_text_file((st / "sphere_a.glb").string(), sphere_a);
+  write_text_file((st / "sphere_b.glb").string(), sphere_b);
   run.time_export_s = seconds_since(t2);
+  if (req.write_viewer) {
+    const auto tv = Clock::now();
+    const std::string_view tmpl = viewer_template();
+    if (tmpl.empty()) {
+      run.viewer_note = "no viewer.html written: this build has no viewer template: " + std::string(viewer_template_missing());
+    } else {
+      const std::string html = viewer_page_html(
+          tmpl, viewer_page(run, req, std::move(morph_bytes), std::move(sphere_a), std::move(sphere_b)));
+      write_text_file((st / "viewer.html").string(), html);
+      run.viewer_written = true;
+      run.viewer_bytes = html.size();
+    }
+    run.time_viewer_s = seconds_since(tv);
+  }
   if (req.render_frames) {
     const auto t3 = Clock::now();
     std::error_code ec;
@@ -302,6 +344,7 @@ nlohmann::json morph_stats(const MorphRun& run, const MorphRequest& req) {
                   {"overlay_triangulate", o.time_triangulate_s},
                   {"projection", o.time_project_s},
                   {"export", run.time_export_s},
+                  {"viewer", run.time_viewer_s},
                   {"render", run.time_render_s},
                   {"total", run.time_total_s}};
   j["render"] = {{"enabled", req.render_frames},
@@ -313,6 +356,10 @@ nlohmann::json morph_stats(const MorphRun& run, const MorphRequest& req) {
                  {"gl_renderer", run.render.gl_renderer},
                  {"gl_version", run.render.gl_version},
                  {"gif", req.render_frames && req.make_gif}};
+  j["viewer"] = {{"requested", req.write_viewer},
+                 {"written", run.viewer_written},
+                 {"bytes", run.viewer_bytes},
+                 {"note", run.viewer_note}};
   j["param"] = {{"init", to_string(req.param.init)},
                 {"solver", req.param.solver},
                 {"constraint_mode", to_string(req.param.constraints)},

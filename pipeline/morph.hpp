@@ -2,8 +2,10 @@
 // The morph pipeline (paper Section 4, Figure 2): certified spherical maps of two meshes, their
 // overlay (merged topology with positions on both shapes), and the outputs a user watches or opens
 // elsewhere: merged_a.obj / merged_b.obj, the vertex correspondence a_on_b.csv / b_on_a.csv,
-// morph.glb (one morph target), frames/frame_NNNN.png rendered headless by the shared GLSL program,
-// morph.gif, and stats.json.
+// morph.glb (one morph target), sphere_a.glb / sphere_b.glb (each mesh on its spherical map, the mesh
+// itself as the morph target), viewer.html (the interactive three.js page with those three inlined;
+// only when the build has the viewer template), frames/frame_NNNN.png rendered headless by the
+// shared GLSL program, morph.gif, and stats.json.
 //
 // Output discipline: everything is written into a staging directory inside DIR first and moved into
 // place only when all of it succeeded, stats.json last (its presence marks a complete morph); on any
@@ -26,6 +28,7 @@ struct MorphRequest {
   RenderOptions render;
   bool render_frames = true;       ///< frames/ (and the GIF) through OSMesa
   bool make_gif = true;            ///< morph.gif from the frames (ImageMagick)
+  bool write_viewer = true;        ///< viewer.html, when the build has the viewer template (render/viewer_page.hpp)
   FeatureRequest features;         ///< feature pairs and the guided re-optimization of B's map (default: none)
 };
 
@@ -48,6 +51,10 @@ struct MorphRun {
   FeatureStageRun features;        ///< the feature stage (B's map above is its result when enabled)
   double time_features_s = 0;
   double time_overlay_s = 0, time_export_s = 0, time_render_s = 0, time_total_s = 0;
+  bool viewer_written = false;     ///< viewer.html was written
+  size_t viewer_bytes = 0;         ///< its size
+  std::string viewer_note;         ///< why it was not, when it was requested (the build has no template)
+  double time_viewer_s = 0;
   std::vector<std::string> warnings;  ///< e.g. a map from a solve that stopped at a limit
 };
 

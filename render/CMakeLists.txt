@@ -1,5 +1,6 @@
 # sm_render: headless morph frames through OSMesa with one GLSL program, PNG (libpng), GIF
-# (ImageMagick, run as a program) and glTF morph-target export (Debian's shared tinygltf).
+# (ImageMagick, run as a program), glTF morph-target export (Debian's shared tinygltf) and the
+# viewer page (its template from viewer/, sm_viewer_template).
 find_package(PNG REQUIRED)
 find_package(Threads REQUIRED)
 find_package(TinyGLTF CONFIG REQUIRED)
@@ -19,7 +20,8 @@ add_custom_command(
   COMMENT "Embedding render/shaders into morph_shaders.hpp"
   VERBATIM)
 
-add_library(sm_render render.cpp gltf_export.cpp gif.cpp ${SM_SHADER_HEADER})
+add_library(sm_render render.cpp gltf_export.cpp gif.cpp viewer_page.cpp ${SM_SHADER_HEADER})
 target_include_directories(sm_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
                            PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
-target_link_libraries(sm_render PUBLIC sm_mesh PRIVATE PkgConfig::OSMESA PNG::PNG TinyGLTF::TinyGLTF Threads::Threads)
+target_link_libraries(sm_render PUBLIC sm_mesh PRIVATE PkgConfig::OSMESA PNG::PNG TinyGLTF::TinyGLTF Threads::Threads
+                      sm_viewer_template nlohmann_json::nlohmann_json)

@@ -19,6 +19,7 @@
 #include <filesystem>
 #include <map>
 #include <sstream>
+#include <stdexcept>
 
 #include "atomic_file.hpp"
 #include "errors.hpp"
@@ -77,14 +78,9 @@ int add_scalars(tinygltf::Model& m, const std::vector<float>& values, bool with_
 
 }  // namespace
 
-void write_morph_glb(const std::string& path, const Faces& F, const Points& pos_a, const Points& pos_b) {
-  render_detail::check_morph_input(F, pos_a, pos_b, "write_morph_glb");
-  namespace fs = std::filesystem;
-  fs::path dir = fs::path(path).parent_path();
-  if (dir.empty()) dir = ".";
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) throw IOError(path + ": directory " + dir.string() + " does not exist");
-
+std::string morph_glb(const Faces& F, const Points& pos_a, const Points& pos_b, const std::string& name,
+                      const std::string& target_name) {
+  render_detail::check_morph_input(F, pos_a, pos_b, "morph_glb");
   const Points na = vertex_normals(pos_a, F), nb = vertex_normals(pos_b, F);
   tinygltf::Model m;
   m.asset.version = "2.0";
@@ -111,7 +107,7 @@ void write_morph_glb(const std::string& path, const Faces& F, const Points& pos_
 
   // Double-sided like the renderer: the merged mesh's orientation is consistent but not known to be outward.
   tinygltf::Material mat;
-  mat.name = "morph";
+  mat.name = name;
   mat.pbrMetallicRoughness.baseColorFactor = {0.55, 0.68, 0.85, 1.0};
   mat.pbrMetallicRoughness.metallicFactor = 0.0;
   mat.pbrMetallicRoughness.roughnessFactor = 0.6;
@@ -120,20 +116,20 @@ void write_morph_glb(const std::string& path, const Faces& F, const Points& pos_
   prim.material = 0;
 
   tinygltf::Mesh mesh;
-  mesh.name = "morph";
+  mesh.name = name;
   mesh.primitives.push_back(prim);
   mesh.weights = {0.0};
   tinygltf::Value::Object extras;
-  extras["targetNames"] = tinygltf::Value(tinygltf::Value::Array{tinygltf::Value(std::string("B"))});
+  extras["targetNames"] = tinygltf::Value(tinygltf::Value::Array{tinygltf::Value(target_name)});
   mesh.extras = tinygltf::Value(extras);
   m.meshes.push_back(mesh);
 
   tinygltf::Node node;
-  node.name = "morph";
+  node.name = name;
   node.mesh = 0;
   m.nodes.push_back(node);
   tinygltf::Scene scene;
-  scene.name = "morph";
+  scene.name = name;
   scene.nodes = {0};
   m.scenes.push_back(scene);
   m.defaultScene = 0;
@@ -148,15 +144,25 @@ void write_morph_glb(const std::string& path, const Faces& F, const Points& pos_
   channel.target_node = 0;
   channel.target_path = "weights";
   tinygltf::Animation anim;
-  anim.name = "morph";
+  anim.name = name;
   anim.samplers.push_back(sampler);
   anim.channels.push_back(channel);
   m.animations.push_back(anim);
 
   std::ostringstream glb;
   tinygltf::TinyGLTF writer;
-  if (!writer.WriteGltfSceneToStream(&m, glb, false, true)) throw IOError(path + ": glTF serialisation failed");
-  write_text_file(path, glb.str());
+  if (!writer.WriteGltfSceneToStream(&m, glb, false, true)) throw std::runtime_error("glTF serialisation failed");
+  return glb.str();
+}
+
+void write_morph_glb(const std::string& path, const Faces& F, const Points& pos_a, const Points& pos_b) {
+  render_detail::check_morph_input(F, pos_a, pos_b, "write_morph_glb");
+  namespace fs = std::filesystem;
+  fs::path dir = fs::path(path).parent_path();
+  if (dir.empty()) dir = ".";
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throw IOError(path + ": directory " + dir.string() + " does not exist");
+  write_text_file(path, morph_glb(F, pos_a, pos_b));
 }
 
 }  // namespace sm

@@ -5,7 +5,8 @@
 //   GLSL program (render/shaders/, embedded at build time) that blends the two shapes by t;
 // - make_gif(): an animated GIF of those frames (ImageMagick's `convert`, run as a program);
 // - write_morph_glb(): glTF 2.0 binary with A as the base and B - A as one morph target, which
-//   glTF viewers and Blender play.
+//   glTF viewers and Blender play;
+// - viewer_page.hpp: the interactive viewer page (three.js) with those glTF files inlined.
 #include <array>
 #include <string>
 
@@ -56,6 +57,13 @@ RenderStats render_morph_frames(const Faces& F, const Points& pos_a, const Point
 /// "morph" of the weight 0 -> 1 -> 0 over 4 s, so viewers that play animations show the morph.
 /// Written to a temporary name beside path and renamed. Throws InputError, IOError.
 void write_morph_glb(const std::string& path, const Faces& F, const Points& pos_a, const Points& pos_b);
+
+/// The bytes of that glTF binary. name names its mesh, node, scene, material and animation,
+/// target_name its morph target (mesh.extras.targetNames); a spherical map's file is the mesh's
+/// faces on the map with the mesh as the target (morph_glb(F, sphere, V, "sphere_a", "A")).
+/// Throws InputError.
+std::string morph_glb(const Faces& F, const Points& pos_a, const Points& pos_b, const std::string& name = "morph",
+                      const std::string& target_name = "B");
 
 /// Animated GIF from frames_dir/frame_*.png (in frame-number order, looping) with ImageMagick.
 /// Throws InputError when there are no frames, IOError naming gif_path when `convert` is missing

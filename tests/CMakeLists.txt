@@ -31,6 +31,9 @@ sm_unit_test(test_features SOURCES test_features.cpp LIBS sm_features_guided sm_
 # Morph renderer (OSMesa frames, GIF, glTF); reads its outputs back with libpng and tinygltf.
 sm_unit_test(test_render SOURCES test_render.cpp LIBS sm_render PNG::PNG TinyGLTF::TinyGLTF)
 
+# The viewer page's data (no browser): base64, the data marker, the template this build carries.
+sm_unit_test(test_viewer_page SOURCES test_viewer_page.cpp LIBS sm_render TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
+
 # Overlay of two spherical maps; checked against CGAL's arrangement of geodesic arcs.
 sm_unit_test(test_overlay SOURCES test_overlay.cpp LIBS sm_overlay sm_starts)
 sm_unit_test(test_overlay_cgal SOURCES test_overlay_cgal.cpp LIBS sm_overlay CGAL::CGAL)
@@ -59,7 +62,7 @@ target_compile_definitions(test_cli PRIVATE SM_CLI="$<TARGET_FILE:spheremorph>")
 add_dependencies(test_cli spheremorph)
 
 # `spheremorph morph` end to end: outputs, merged meshes, stats, refusals.
-sm_unit_test(test_morph SOURCES test_morph.cpp LIBS sm_mesh nlohmann_json::nlohmann_json)
+sm_unit_test(test_morph SOURCES test_morph.cpp LIBS sm_mesh sm_render nlohmann_json::nlohmann_json)
 target_compile_definitions(test_morph PRIVATE SM_CLI="$<TARGET_FILE:spheremorph>")
 add_dependencies(test_morph spheremorph)
 

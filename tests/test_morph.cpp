@@ -1,7 +1,7 @@
 // `spheremorph morph` as a user meets it: the outputs and their names, the merged meshes on both
 // shapes, the vertex correspondence files, the stats record, the refusals (bad mesh, uncertified
-// map, unusable DIR) that leave no morph outputs behind, and the removal of staging directories
-// that killed morphs left.
+// map, unusable DIR) that leave no morph outputs behind, the removal of staging directories
+// that killed morphs left, and viewer.html (written when the build has the viewer template).
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <vector>
@@ -19,6 +20,7 @@
 #include "shapes.hpp"
 #include "program_test.hpp"
 #include "topology.hpp"
+#include "viewer_page.hpp"
 
 namespace {
 
@@ -37,7 +39,8 @@ class Morph : public sm::testing::ProgramTest {
   // No morph output (and no staging directory) in dir.
   static void expect_no_outputs(const fs::path& dir) {
     for (const char* n :
-         {"merged_a.obj", "merged_b.obj", "a_on_b.csv", "b_on_a.csv", "morph.glb", "frames", "morph.gif", "stats.json"})
+         {"merged_a.obj", "merged_b.obj", "a_on_b.csv", "b_on_a.csv", "morph.glb", "sphere_a.glb", "sphere_b.glb",
+          "viewer.html", "frames", "morph.gif", "stats.json"})
       EXPECT_FALSE(fs::exists(dir / n)) << (dir / n);
     if (!fs::is_directory(dir)) return;
     for (const auto& e : fs::directory_iterator(dir)) {
@@ -85,7 +88,8 @@ TEST_F(Morph, WritesEveryOutputWithConsistentMergedMeshes) {
   const std::string out = p("out");
   ASSERT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + out +
                 " --solver newton --frames 4 --size 48x40 -q"), 0) << out_;
-  for (const char* n : {"merged_a.obj", "merged_b.obj", "a_on_b.csv", "b_on_a.csv", "morph.glb", "morph.gif", "stats.json"})
+  for (const char* n : {"merged_a.obj", "merged_b.obj", "a_on_b.csv", "b_on_a.csv", "morph.glb", "sphere_a.glb",
+                        "sphere_b.glb", "morph.gif", "stats.json"})
     EXPECT_TRUE(fs::exists(fs::path(out) / n)) << n;
   for (int k = 0; k < 4; ++k) {
     char name[32];
@@ -124,6 +128,44 @@ TEST_F(Morph, WritesEveryOutputWithConsistentMergedMeshes) {
   const TriMesh ca = load_and_check_mesh(p("a.off")).mesh, cb = load_and_check_mesh(p("b.obj")).mesh;
   check_correspondence_file(out + "/a_on_b.csv", ca, cb, mb, 0);
   check_correspondence_file(out + "/b_on_a.csv", cb, ca, ma, ca.num_vertices());
+
+  // viewer.html: written when this build has the viewer template, with morph.glb and the sphere maps
+  // inlined; else a note in the record says why (and what to run).
+  const nlohmann::json& v = j["viewer"];
+  EXPECT_TRUE(v["requested"].get<bool>());
+  if (sm::viewer_template().empty()) {
+    EXPECT_FALSE(v["written"].get<bool>());
+    EXPECT_FALSE(fs::exists(fs::path(out) / "viewer.html"));
+    EXPECT_NE(v["note"].get<std::string>().find("npm ci"), std::string::npos) << v;
+  } else {
+    ASSERT_TRUE(v["written"].get<bool>()) << v;
+    EXPECT_EQ(v["bytes"].get<uintmax_t>(), fs::file_size(fs::path(out) / "viewer.html"));
+    std::ifstream page(out + "/viewer.html", std::ios::binary);
+    const std::string html((std::istreambuf_iterator<char>(page)), {});
+    for (const char* glb : {"morph.glb", "sphere_a.glb", "sphere_b.glb"}) {
+      std::ifstream f(fs::path(out) / glb, std::ios::binary);
+      const std::string bytes((std::istreambuf_iterator<char>(f)), {});
+      EXPECT_NE(html.find('"' + sm::base64_encode(bytes) + '"'), std::string::npos) << glb << " is not inlined";
+    }
+    EXPECT_EQ(html.find("@SM_VIEWER_DATA@"), std::string::npos);
+  }
+}
+
+TEST_F(Morph, NoViewerWritesNoPageAndReplacesAnEarlierOne) {
+  const std::string out = p("out");
+  ASSERT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + out + " --solver newton --no-render -q"), 0) << out_;
+  const bool had_page = fs::exists(out + "/viewer.html");
+  EXPECT_EQ(had_page, !sm::viewer_template().empty());
+  ASSERT_EQ(run("morph " + p("a.off") + " " + p("b.obj") + " -o " + out + " --solver newton --no-render --no-viewer -q"), 0)
+      << out_;
+  EXPECT_FALSE(fs::exists(out + "/viewer.html")) << "a page of the earlier morph is not one of this morph";
+  EXPECT_TRUE(fs::exists(out + "/morph.glb"));
+  EXPECT_TRUE(fs::exists(out + "/sphere_a.glb"));
+  std::ifstream in(out + "/stats.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_FALSE(j["viewer"]["requested"].get<bool>());
+  EXPECT_FALSE(j["viewer"]["written"].get<bool>());
+  EXPECT_EQ(j["viewer"]["note"], "");
 }
 
 TEST_F(Morph, RemovesTheStagingDirectoriesOfMorphsThatNoLongerRun) {
