@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# Sets up a fresh Debian 12 machine, builds, and passes the tests: the unit tests, the regression
-# test over ../shared/data/meshes (skipped, loudly, when that folder is absent), and the unit tests
-# once more under AddressSanitizer + UndefinedBehaviorSanitizer.
+# Sets up a fresh Debian 12 machine, builds, and passes the tests: the unit tests, the viewer in
+# headless Chromium (label browser; skipped, loudly, where Chromium or the viewer's npm packages are
+# missing, and failed then under CI=true), the regression test over ../shared/data/meshes (skipped,
+# loudly, when that folder is absent), and the unit tests once more under AddressSanitizer +
+# UndefinedBehaviorSanitizer.
 #   SM_SKIP_SANITIZE=1  skip the sanitizer build    SM_JOBS=N  parallel build/test jobs
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -15,6 +17,12 @@ cmake --build build -j "$JOBS"
 
 echo "== unit tests"
 ctest --test-dir build -L unit -j "$JOBS" --output-on-failure --timeout 600
+
+echo "== browser tests (the viewer page in headless Chromium)"
+ctest --test-dir build -L browser -j 1 --output-on-failure --timeout 600
+if grep -q "BROWSER TEST SKIPPED" build/Testing/Temporary/LastTest.log 2>/dev/null; then
+  echo "== browser tests SKIPPED: $(grep -m1 -o 'BROWSER TEST SKIPPED.*' build/Testing/Temporary/LastTest.log)"
+fi
 
 echo "== regression tests (shared meshes)"
 ctest --test-dir build -L regression -j "$JOBS" --output-on-failure --timeout 900

@@ -66,6 +66,20 @@ sm_unit_test(test_morph SOURCES test_morph.cpp LIBS sm_mesh sm_render nlohmann_j
 target_compile_definitions(test_morph PRIVATE SM_CLI="$<TARGET_FILE:spheremorph>")
 add_dependencies(test_morph spheremorph)
 
+# The viewer page in headless Chromium (label "browser", run by scripts/test.sh): loads offline, the
+# slider moves the morph, and its pictures at t = 0 and 1 match the OSMesa frames of A and B.
+# Skipped with a message where Chromium, Node.js or viewer/node_modules are missing; failed under CI=true.
+find_program(SM_NODE_EXECUTABLE NAMES node nodejs)
+if(NOT SM_NODE_EXECUTABLE)
+  set(SM_NODE_EXECUTABLE "")
+endif()
+add_executable(test_viewer test_viewer.cpp)
+target_link_libraries(test_viewer PRIVATE sm_render sm_mesh nlohmann_json::nlohmann_json PNG::PNG GTest::gtest_main)
+target_compile_definitions(test_viewer PRIVATE SM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" SM_CLI="$<TARGET_FILE:spheremorph>"
+                           SM_NODE="${SM_NODE_EXECUTABLE}" SM_VIEWER_STANDALONE="${SM_VIEWER_HTML}")
+add_dependencies(test_viewer spheremorph)
+gtest_discover_tests(test_viewer PROPERTIES LABELS browser TIMEOUT 300 DISCOVERY_TIMEOUT 60)
+
 # Levels of detail and the experiments runner (run as a batch system would; sm_experiment is
 # built with the experiments).
 if(SPHEREMORPH_BUILD_BENCHMARKS)

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "errors.hpp"
+#include "png_image.hpp"
 #include "render.hpp"
 #include "shapes.hpp"
 
@@ -24,31 +25,8 @@ namespace fs = std::filesystem;
 using sm::Faces;
 using sm::Points;
 
-struct Image {
-  int width = 0, height = 0;
-  std::vector<unsigned char> rgb;  // top row first
-  std::array<int, 3> at(int x, int y) const {
-    const size_t i = (static_cast<size_t>(y) * width + x) * 3;
-    return {rgb[i], rgb[i + 1], rgb[i + 2]};
-  }
-};
-
-Image read_png(const fs::path& path) {
-  png_image img;
-  std::memset(&img, 0, sizeof img);
-  img.version = PNG_IMAGE_VERSION;
-  Image out;
-  if (!png_image_begin_read_from_file(&img, path.c_str())) {
-    ADD_FAILURE() << path << ": " << img.message;
-    return out;
-  }
-  img.format = PNG_FORMAT_RGB;
-  out.width = static_cast<int>(img.width);
-  out.height = static_cast<int>(img.height);
-  out.rgb.resize(PNG_IMAGE_SIZE(img));
-  if (!png_image_finish_read(&img, nullptr, out.rgb.data(), 0, nullptr)) ADD_FAILURE() << path << ": " << img.message;
-  return out;
-}
+using sm::testing::Image;
+using sm::testing::read_png;
 
 /// A fresh directory per test, removed afterwards.
 class RenderTest : public ::testing::Test {
