@@ -187,7 +187,8 @@ class Viewer : public sm::testing::ProgramTest {
     EXPECT_TRUE(r["console_errors"].empty()) << r["console_errors"].dump();
     EXPECT_TRUE(r["requests"].empty()) << r["requests"].dump();
     std::cout << "page " << r["bytes"] << " bytes; chromium launch " << r["launch_ms"] << " ms, ready after "
-              << r["ready_ms"] << " ms; in the page (ms since navigation): " << r["timings"].dump() << "\n";
+              << r["ready_ms"] << " ms; in the page (ms since navigation): " << r["timings"].dump()
+              << "; playing: " << r["play_fps"] << " frames/s\n";
   }
 
   nlohmann::json stats_;

@@ -28,13 +28,17 @@ const BACKGROUND = 0x262a31;
 
 const $ = (id) => document.getElementById(id);
 
-// One canvas: its renderer, scene, camera (with a head light fixed to it) and orbit controls.
-// Drawn on demand: a view renders only in a frame after something marked it dirty.
+// One WebGL renderer (one context: each context costs its start-up and its own shader compiles)
+// draws every view into the bottom-left corner of its canvas, which each view then copies into
+// its own 2D canvas on the page.
+let glRenderer = null;
+
+// One view on the page: its 2D canvas, scene, camera (with a head light fixed to it) and orbit
+// controls. Drawn on demand: a view renders only in a frame after something marked it dirty.
 class View {
   constructor(canvas) {
     this.canvas = canvas;
-    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true });
-    this.renderer.setPixelRatio(window.devicePixelRatio);
+    this.context2d = canvas.getContext('2d');
     this.scene = new THREE.Scene();
     this.scene.background = new THREE.Color(BACKGROUND);
     this.camera = new THREE.PerspectiveCamera(30, 1, 0.01, 100);
@@ -55,9 +59,13 @@ class View {
     new ResizeObserver(() => this.resize()).observe(canvas);
   }
 
+  // The canvas in device pixels (a new size clears it: it is drawn again; the same size is left alone).
   resize() {
-    const w = Math.max(1, this.canvas.clientWidth), h = Math.max(1, this.canvas.clientHeight);
-    this.renderer.setSize(w, h, false);
+    const dpr = window.devicePixelRatio || 1;
+    const w = Math.max(1, Math.round(this.canvas.clientWidth * dpr)), h = Math.max(1, Math.round(this.canvas.clientHeight * dpr));
+    if (w === this.canvas.width && h === this.canvas.height && this.camera.aspect === w / h) return;
+    this.canvas.width = w;
+    this.canvas.height = h;
     this.camera.aspect = w / h;
     this.updateProjection();
   }
@@ -112,7 +120,14 @@ class View {
 
   render() {
     if (!this.dirty) return false;
-    this.renderer.render(this.scene, this.camera);
+    const w = this.canvas.width, h = this.canvas.height, gl = glRenderer.domElement;
+    if (gl.width < w || gl.height < h) glRenderer.setSize(Math.max(gl.width, w), Math.max(gl.height, h), false);
+    glRenderer.setViewport(0, 0, w, h);
+    glRenderer.setScissor(0, 0, w, h);
+    glRenderer.setScissorTest(true);
+    glRenderer.render(this.scene, this.camera);
+    // The viewport is the bottom-left w x h of the drawing buffer, i.e. rows gl.height - h .. of its image.
+    this.context2d.drawImage(gl, 0, gl.height - h, w, h, 0, 0, w, h);
     this.frames += 1;
     this.dirty = false;
     return true;
@@ -323,9 +338,8 @@ async function load(buffers, camera, source) {
   if (sa) showSphere(0, sa, camera);
   if (sb) showSphere(1, sb, camera);
   await smViewer.rendered();
-  // One pixel read back waits for the GPU: the first frame is complete by now.
-  const gl = views[0].renderer.getContext();
-  gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4));
+  // One pixel read back waits for the GPU: the first frame is on the page by now.
+  views[0].context2d.getImageData(0, 0, 1, 1);
   smViewer.timings.first_frame_ms ??= performance.now();
   smViewer.ready = true;
   document.body.dataset.state = 'ready';
@@ -396,6 +410,8 @@ function tick(now) {
 async function main() {
   smViewer.timings.script_start_ms = scriptStartMs;
   try {
+    glRenderer = new THREE.WebGLRenderer({ antialias: true });
+    glRenderer.setPixelRatio(1);  // the views' canvases are sized in device pixels already
     views = [$('morph-canvas'), $('sphere-a-canvas'), $('sphere-b-canvas')].map((c) => new View(c));
   } catch (err) {
     showError('this browser could not start WebGL: ' + (err?.message ?? err));

@@ -14,7 +14,7 @@
 //     screenshots differ;
 //   - play advances t and pause stops it; the wireframe toggle changes the picture.
 // Writes DIR/t0.png, DIR/t1.png, DIR/thalf.png (the morph canvas), DIR/sphere_a.png,
-// DIR/sphere_b.png and DIR/result.json (timings, state, checks).
+// DIR/sphere_b.png and DIR/result.json (timings, frames per second while playing, state, checks).
 import { chromium } from 'playwright-core';
 import { mkdirSync, writeFileSync, statSync } from 'node:fs';
 import { resolve } from 'node:path';
@@ -134,9 +134,12 @@ try {
   check(png0again.equals(png0), 'back at t = 0 the picture is the first one again');
 
   // Play, then pause.
+  const before = await st();
+  const playStart = Date.now();
   await page.locator('#play').click();
   await page.waitForTimeout(600);
   const playing = await st();
+  result.play_fps = (1000 * (playing.frames[0] - before.frames[0])) / (Date.now() - playStart);
   check(playing.playing && playing.t > 0, 'play advances t', `t ${playing.t}`);
   await page.locator('#play').click();
   const paused = await st();
