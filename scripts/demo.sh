@@ -22,4 +22,4 @@ done
 ./build/cli/spheremorph check "out/$A.off" "out/$A-sphere.obj"
 echo "demo: out/$A-sphere.obj is a certified-valid spherical map; run record in out/$A-stats.json"
 ./build/cli/spheremorph morph "out/$A.off" "out/$B.off" -o "out/morph-$A-$B" --solver newton
-echo "demo: morph in out/morph-$A-$B/ (merged_a.obj, merged_b.obj, morph.glb, frames/, morph.gif, stats.json)"
+echo "demo: morph in out/morph-$A-$B/ (merged_a.obj, merged_b.obj, morph.glb, frames/, morph.gif, stats.json; open viewer.html in a browser)"
