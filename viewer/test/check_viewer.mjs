@@ -8,10 +8,11 @@
 // picker. Checks (each a line "ok ..." or "FAIL ..."; exit 1 when one fails):
 //   - the page loads from file:// and becomes ready with no console error, no page error and no
 //     request other than the page itself (it must open offline);
-//   - the morph and the sphere maps are shown (vertex counts; sphere vertices on the unit sphere);
+//   - the morph and the sphere maps are shown (vertex counts; sphere vertices on the unit sphere;
+//     the sphere panels' pictures);
 //   - the slider moves the morph: End and Home on the focused slider set t = 1 and t = 0 (the
 //     morph target's influence follows), a drag to the middle gives 0 < t < 1, and the three
-//     screenshots differ;
+//     screenshots differ (in more than 1% of their pixels; "the same" is less than 0.5%);
 //   - play advances t and pause stops it; the wireframe toggle changes the picture.
 // Writes DIR/t0.png, DIR/t1.png, DIR/thalf.png (the morph canvas), DIR/sphere_a.png,
 // DIR/sphere_b.png and DIR/result.json (timings, frames per second while playing, state, checks).
@@ -103,8 +104,12 @@ try {
     return png;
   };
   const png0 = await shot('t0.png');
-  await page.locator('#sphere-a-canvas').screenshot({ path: resolve(args.out, 'sphere_a.png') });
-  await page.locator('#sphere-b-canvas').screenshot({ path: resolve(args.out, 'sphere_b.png') });
+  for (const name of ['sphere_a', 'sphere_b']) {
+    const png = await page.locator(`#${name.replace('_', '-')}-canvas`).screenshot({ path: resolve(args.out, name + '.png') });
+    // The unit sphere framed as the frames are covers about 2/3 of its square panel.
+    const f = await foregroundFraction(page, png, s.background);
+    check(f > 0.4, `the panel of ${name} shows the sphere`, `${f} of its pixels`);
+  }
 
   // The slider, with the keyboard: End -> t = 1.
   const slider = page.locator('#t');
@@ -113,7 +118,9 @@ try {
   s = await st();
   check(s.t === 1 && s.influence === 1, 'End on the slider sets t = 1 and the morph target influence', `t ${s.t}, influence ${s.influence}`);
   const png1 = await shot('t1.png');
-  check(!png1.equals(png0), 'the pictures at t = 0 and t = 1 differ');
+  const differ = async (a, b) => (await diffFraction(page, a, b)) > 0.01;  // > 1% of the pixels
+  const same = async (a, b) => (await diffFraction(page, a, b)) < 0.005;
+  check(await differ(png1, png0), 'the pictures at t = 0 and t = 1 differ', `${await diffFraction(page, png1, png0)} of the pixels`);
 
   // A mouse drag of the thumb to the middle of the slider.
   const box = await slider.boundingBox();
@@ -124,14 +131,14 @@ try {
   s = await st();
   check(s.t > 0.3 && s.t < 0.7 && s.influence === s.t, 'dragging the slider to its middle gives t near 0.5', `t ${s.t}, influence ${s.influence}`);
   const pngHalf = await shot('thalf.png');
-  check(!pngHalf.equals(png0) && !pngHalf.equals(png1), 'the picture at t = 0.5 differs from both ends');
+  check((await differ(pngHalf, png0)) && (await differ(pngHalf, png1)), 'the picture at t = 0.5 differs from both ends');
 
   await slider.focus();
   await page.keyboard.press('Home');
   s = await st();
   check(s.t === 0 && s.influence === 0, 'Home on the slider sets t = 0', `t ${s.t}`);
   const png0again = await shot('t0_again.png');
-  check(png0again.equals(png0), 'back at t = 0 the picture is the first one again');
+  check(await same(png0again, png0), 'back at t = 0 the picture is the first one again');
 
   // Play, then pause.
   const before = await st();
@@ -153,11 +160,11 @@ try {
   await page.locator('#wireframe').check();
   s = await st();
   const pngWire = await shot('t1_wireframe.png');
-  check(s.wireframe && !pngWire.equals(png1), 'the wireframe toggle changes the picture');
+  check(s.wireframe && (await differ(pngWire, png1)), 'the wireframe toggle changes the picture');
   await page.locator('#wireframe').uncheck();
   s = await st();
   const png1again = await shot('t1_again.png');
-  check(!s.wireframe && png1again.equals(png1), 'unticked, the picture at t = 1 is the same as before');
+  check(!s.wireframe && (await same(png1again, png1)), 'unticked, the picture at t = 1 is the same as before');
 
   // Orbit: a drag on the canvas turns the camera; Reset view brings the first picture back.
   await slider.focus();
@@ -168,11 +175,10 @@ try {
   await page.mouse.move(cbox.x + cbox.width / 2 + 120, cbox.y + cbox.height / 2 + 40, { steps: 6 });
   await page.mouse.up();
   const pngOrbit = await shot('t0_orbit.png');
-  check(!pngOrbit.equals(png0), 'a drag on the view orbits the camera');
+  check(await differ(pngOrbit, png0), 'a drag on the view orbits the camera');
   await page.locator('#reset-view').click();
   const pngReset = await shot('t0_reset.png');
-  const same = pngReset.equals(png0);
-  check(same || (await similarPngs(page, pngReset, png0)), 'Reset view returns to the frames\' camera');
+  check(await same(pngReset, png0), 'Reset view returns to the frames\' camera');
 
   result.final = await st();
   result.console_errors = consoleErrors;
@@ -193,9 +199,26 @@ const failed = checks.filter((c) => !c.ok).length;
 console.log(`check_viewer: ${checks.length - failed} passed, ${failed} failed`);
 process.exit(failed ? 1 : 0);
 
-// Two PNGs of the same size that differ in at most 0.5% of their pixels (by more than 8 per
-// channel): OrbitControls' reset can land a rounding away from the first camera.
-async function similarPngs(page, a, b) {
+// The fraction of the pixels of a PNG that differ from the colour bg ('#rrggbb') by more than 8.
+async function foregroundFraction(page, png, bg) {
+  return page.evaluate(async ([b64, bg]) => {
+    const img = new Image();
+    img.src = 'data:image/png;base64,' + b64;
+    await img.decode();
+    const g = new OffscreenCanvas(img.width, img.height).getContext('2d');
+    g.drawImage(img, 0, 0);
+    const d = g.getImageData(0, 0, img.width, img.height).data;
+    const c = [1, 3, 5].map((i) => parseInt(bg.slice(i, i + 2), 16));
+    let n = 0;
+    for (let i = 0; i < d.length; i += 4)
+      if (Math.max(Math.abs(d[i] - c[0]), Math.abs(d[i + 1] - c[1]), Math.abs(d[i + 2] - c[2])) > 8) n++;
+    return n / (img.width * img.height);
+  }, [png.toString('base64'), bg]);
+}
+
+// The fraction of the pixels of two PNGs that differ by more than 8 in some channel (1 when their
+// sizes differ), decoded by the browser.
+async function diffFraction(page, a, b) {
   return page.evaluate(async ([a, b]) => {
     const load = async (b64) => {
       const img = new Image();
@@ -207,10 +230,10 @@ async function similarPngs(page, a, b) {
       return g.getImageData(0, 0, img.width, img.height);
     };
     const [x, y] = [await load(a), await load(b)];
-    if (x.width !== y.width || x.height !== y.height) return false;
+    if (x.width !== y.width || x.height !== y.height) return 1;
     let diff = 0;
     for (let i = 0; i < x.data.length; i += 4)
       if (Math.max(Math.abs(x.data[i] - y.data[i]), Math.abs(x.data[i + 1] - y.data[i + 1]), Math.abs(x.data[i + 2] - y.data[i + 2])) > 8) diff++;
-    return diff <= 0.005 * x.width * x.height;
+    return diff / (x.width * x.height);
   }, [a.toString('base64'), b.toString('base64')]);
 }
