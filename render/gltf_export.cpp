@@ -22,6 +22,7 @@
 #include <filesystem>
 #include <map>
 #include <sstream>
+#include <stdexcept>
 
 #include "atomic_file.hpp"
 #include "errors.hpp"
@@ -97,23 +98,18 @@ int add_scalars(tinygltf::Model& m, const std::vector<float>& values, bool with_
 
 }  // namespace
 
-void write_morph_glb(const std::string& path, const Faces& F, const Points& pos_a, const Points& pos_b) {
-  render_detail::check_morph_input(F, pos_a, pos_b, "write_morph_glb");
+std::string morph_glb(const Faces& F, const Points& pos_a, const Points& pos_b, const std::string& name,
+                      const std::string& target_name) {
+  render_detail::check_morph_input(F, pos_a, pos_b, "morph_glb");
   MorphSurface surface;
   surface.F = F, surface.pos_a = pos_a, surface.pos_b = pos_b;
-  write_morph_glb(path, surface);
+  return morph_glb(surface, name, target_name);
 }
 
-void write_morph_glb(const std::string& path, const MorphSurface& surface) {
+std::string morph_glb(const MorphSurface& surface, const std::string& name, const std::string& target_name) {
   const Faces& F = surface.F;
   const Points &pos_a = surface.pos_a, &pos_b = surface.pos_b;
-  render_detail::check_surface(surface, "write_morph_glb");
-  namespace fs = std::filesystem;
-  fs::path dir = fs::path(path).parent_path();
-  if (dir.empty()) dir = ".";
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) throw IOError(path + ": directory " + dir.string() + " does not exist");
-
+  render_detail::check_surface(surface, "morph_glb");
   const Points na = surface.nrm_a.rows() ? surface.nrm_a : vertex_normals(pos_a, F);
   const Points nb = surface.nrm_b.rows() ? surface.nrm_b : vertex_normals(pos_b, F);
   tinygltf::Model m;
@@ -155,7 +151,7 @@ void write_morph_glb(const std::string& path, const MorphSurface& surface) {
 
   // Double-sided like the renderer: the merged mesh's orientation is consistent but not known to be outward.
   tinygltf::Material mat;
-  mat.name = "morph";
+  mat.name = name;
   if (look)
     mat.pbrMetallicRoughness.baseColorFactor = {1.0, 1.0, 1.0, 1.0};  // COLOR_0 is the colour
   else
@@ -167,20 +163,20 @@ void write_morph_glb(const std::string& path, const MorphSurface& surface) {
   prim.material = 0;
 
   tinygltf::Mesh mesh;
-  mesh.name = "morph";
+  mesh.name = name;
   mesh.primitives.push_back(prim);
   mesh.weights = {0.0};
   tinygltf::Value::Object extras;
-  extras["targetNames"] = tinygltf::Value(tinygltf::Value::Array{tinygltf::Value(std::string("B"))});
+  extras["targetNames"] = tinygltf::Value(tinygltf::Value::Array{tinygltf::Value(target_name)});
   mesh.extras = tinygltf::Value(extras);
   m.meshes.push_back(mesh);
 
   tinygltf::Node node;
-  node.name = "morph";
+  node.name = name;
   node.mesh = 0;
   m.nodes.push_back(node);
   tinygltf::Scene scene;
-  scene.name = "morph";
+  scene.name = name;
   scene.nodes = {0};
   m.scenes.push_back(scene);
   m.defaultScene = 0;
@@ -195,15 +191,32 @@ void write_morph_glb(const std::string& path, const MorphSurface& surface) {
   channel.target_node = 0;
   channel.target_path = "weights";
   tinygltf::Animation anim;
-  anim.name = "morph";
+  anim.name = name;
   anim.samplers.push_back(sampler);
   anim.channels.push_back(channel);
   m.animations.push_back(anim);
 
   std::ostringstream glb;
   tinygltf::TinyGLTF writer;
-  if (!writer.WriteGltfSceneToStream(&m, glb, false, true)) throw IOError(path + ": glTF serialisation failed");
-  write_text_file(path, glb.str());
+  if (!writer.WriteGltfSceneToStream(&m, glb, false, true)) throw std::runtime_error("glTF serialisation failed");
+  return glb.str();
+}
+
+void write_morph_glb(const std::string& path, const MorphSurface& surface) {
+  render_detail::check_surface(surface, "write_morph_glb");
+  namespace fs = std::filesystem;
+  fs::path dir = fs::path(path).parent_path();
+  if (dir.empty()) dir = ".";
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throw IOError(path + ": directory " + dir.string() + " does not exist");
+  write_text_file(path, morph_glb(surface));
+}
+
+void write_morph_glb(const std::string& path, const Faces& F, const Points& pos_a, const Points& pos_b) {
+  render_detail::check_morph_input(F, pos_a, pos_b, "write_morph_glb");
+  MorphSurface surface;
+  surface.F = F, surface.pos_a = pos_a, surface.pos_b = pos_b;
+  write_morph_glb(path, surface);
 }
 
 }  // namespace sm

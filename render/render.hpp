@@ -5,7 +5,8 @@
 //   GLSL program (render/shaders/, embedded at build time) that blends the two shapes by t;
 // - make_gif(): an animated GIF of those frames (ImageMagick's `convert`, run as a program);
 // - write_morph_glb(): glTF 2.0 binary with A as the base and B - A as one morph target, which
-//   glTF viewers and Blender play.
+//   glTF viewers and Blender play;
+// - viewer_page.hpp: the interactive viewer page (three.js) with those glTF files inlined.
 #include <array>
 #include <memory>
 #include <string>
@@ -96,6 +97,15 @@ Colours baked_colours(const MorphSurface& surface, bool side_b, const std::array
 
 /// Writes an image as an 8-bit RGBA PNG, through a temporary file renamed into place. Throws IOError.
 void write_png(const std::string& path, const Image& image);
+
+/// The bytes of that glTF binary. name names its mesh, node, scene, material and animation,
+/// target_name its morph target (mesh.extras.targetNames); a spherical map's file is the mesh's
+/// faces on the map with the mesh as the target (morph_glb(F, sphere, V, "sphere_a", "A")).
+/// Throws InputError.
+std::string morph_glb(const Faces& F, const Points& pos_a, const Points& pos_b, const std::string& name = "morph",
+                      const std::string& target_name = "B");
+/// The same for a surface with a look (write_morph_glb(path, surface)).
+std::string morph_glb(const MorphSurface& surface, const std::string& name = "morph", const std::string& target_name = "B");
 
 /// Animated GIF from frames_dir/frame_*.png (in frame-number order, looping) with ImageMagick.
 /// Throws InputError when there are no frames, IOError naming gif_path when `convert` is missing

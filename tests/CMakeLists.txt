@@ -34,6 +34,9 @@ sm_unit_test(test_render SOURCES test_render.cpp LIBS sm_render PNG::PNG TinyGLT
 # Colours and textures: readers, writers, carrying onto the merged mesh, frames and glTF colours.
 sm_unit_test(test_attributes SOURCES test_attributes.cpp LIBS sm_overlay sm_render PNG::PNG TinyGLTF::TinyGLTF)
 
+# The viewer page's data (no browser): base64, the data marker, the template this build carries.
+sm_unit_test(test_viewer_page SOURCES test_viewer_page.cpp LIBS sm_render TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
+
 # Overlay of two spherical maps; checked against CGAL's arrangement of geodesic arcs.
 sm_unit_test(test_overlay SOURCES test_overlay.cpp LIBS sm_overlay sm_starts)
 sm_unit_test(test_overlay_cgal SOURCES test_overlay_cgal.cpp LIBS sm_overlay CGAL::CGAL)
@@ -65,6 +68,20 @@ add_dependencies(test_cli spheremorph)
 sm_unit_test(test_morph SOURCES test_morph.cpp LIBS sm_mesh sm_render nlohmann_json::nlohmann_json)
 target_compile_definitions(test_morph PRIVATE SM_CLI="$<TARGET_FILE:spheremorph>")
 add_dependencies(test_morph spheremorph)
+
+# The viewer page in headless Chromium (label "browser", run by scripts/test.sh): loads offline, the
+# slider moves the morph, and its pictures at t = 0 and 1 match the OSMesa frames of A and B.
+# Skipped with a message where Chromium, Node.js or viewer/node_modules are missing; failed under CI=true.
+find_program(SM_NODE_EXECUTABLE NAMES node nodejs)
+if(NOT SM_NODE_EXECUTABLE)
+  set(SM_NODE_EXECUTABLE "")
+endif()
+add_executable(test_viewer test_viewer.cpp)
+target_link_libraries(test_viewer PRIVATE sm_render sm_mesh nlohmann_json::nlohmann_json PNG::PNG GTest::gtest_main)
+target_compile_definitions(test_viewer PRIVATE SM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" SM_CLI="$<TARGET_FILE:spheremorph>"
+                           SM_NODE="${SM_NODE_EXECUTABLE}" SM_VIEWER_STANDALONE="${SM_VIEWER_HTML}")
+add_dependencies(test_viewer spheremorph)
+gtest_discover_tests(test_viewer PROPERTIES LABELS browser TIMEOUT 300 DISCOVERY_TIMEOUT 60)
 
 # Levels of detail and the experiments runner (run as a batch system would; sm_experiment is
 # built with the experiments).
