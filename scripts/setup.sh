@@ -12,6 +12,7 @@ PACKAGES=(
   libosmesa6-dev libpng-dev libstb-dev libbenchmark-dev libgtest-dev libgmock-dev libcli11-dev
   nlohmann-json3-dev libqhull-dev libcgal-dev libtinygltf-dev gnuplot-nox libcgal-demo
   imagemagick  # morph.gif from the rendered frames (render/gif.cpp runs `convert`)
+  python3      # tests/validate_morph_glb.sh generates its textured input
   chromium     # the viewer's browser test (tests/test_viewer.cpp) runs it headless
 )
 

@@ -99,3 +99,9 @@ if(SPHEREMORPH_BUILD_BENCHMARKS)
   target_compile_definitions(test_correspondence PRIVATE SM_CORRESPONDENCE="$<TARGET_FILE:sm_correspondence>")
   add_dependencies(test_correspondence sm_correspondence)
 endif()
+
+# morph.glb (with colours and texture coordinates) and the sphere maps' glTF files pass the Khronos
+# glTF validator (npm gltf-validator in viewer/; label "browser", as it needs the viewer's packages).
+add_test(NAME gltf_validator COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/validate_morph_glb.sh $<TARGET_FILE:spheremorph>
+         ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/gltf_validator_work)
+set_tests_properties(gltf_validator PROPERTIES LABELS browser SKIP_RETURN_CODE 77 TIMEOUT 300)
