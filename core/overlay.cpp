@@ -555,8 +555,11 @@ SurfaceAttributes carry_side(const OverlayResult& o, const Faces& F, const Surfa
   out.material = in.material;
   out.texture = in.texture;
   const Eigen::Index nv = source.rows(), nf = o.on_a.F.rows();
-  if (in.has_colour())  // clamped: rounding of a convex combination
-    out.colour = carry_rows<4>(source, weight, in.colour).cwiseMax(0.0).cwiseMin(1.0);
+  if (in.has_colour()) {
+    out.colour = carry_rows<4>(source, weight, in.colour);
+    for (Eigen::Index i = 0; i < out.colour.size(); ++i)  // rounding of a convex combination
+      out.colour.data()[i] = std::clamp(out.colour.data()[i], 0.0, 1.0);
+  }
   if (!in.has_uv()) return out;
   // The input's seam vertices and every other vertex's one coordinate row.
   const Eigen::Index ni = F.maxCoeff() + 1;
@@ -573,7 +576,8 @@ SurfaceAttributes carry_side(const OverlayResult& o, const Faces& F, const Surfa
   for (Eigen::Index g = 0; g < F.rows() && any_seam; ++g)  // the faces whose merged faces may have seam corners
     seam_face[static_cast<size_t>(g)] = input_seam[static_cast<size_t>(F(g, 0))] || input_seam[static_cast<size_t>(F(g, 1))] ||
                                         input_seam[static_cast<size_t>(F(g, 2))];
-  std::vector<double> uv(2 * static_cast<size_t>(nv));
+  TexCoords uv(nv, 2);  // rows of the seam vertices' keyed corners follow in extra
+  std::vector<double> extra;
   std::vector<char> seam(static_cast<size_t>(nv), 0);
   for (Eigen::Index m = 0; m < nv; ++m) {
     double u = 0, v = 0;
@@ -585,7 +589,7 @@ SurfaceAttributes carry_side(const OverlayResult& o, const Faces& F, const Surfa
       const int r = vertex_row[static_cast<size_t>(src)];
       u += w * in.uv(r, 0), v += w * in.uv(r, 1);
     }
-    uv[2 * static_cast<size_t>(m)] = u, uv[2 * static_cast<size_t>(m) + 1] = v;
+    uv(m, 0) = u, uv(m, 1) = v;
   }
   out.uv_faces = o.on_a.F;  // off seams: a corner's row is its merged vertex
   using Key = std::array<int, 3>;  // per source: its coordinate row in the containing face, -1 when its weight is 0
@@ -609,14 +613,14 @@ SurfaceAttributes carry_side(const OverlayResult& o, const Faces& F, const Surfa
       for (int q = head[static_cast<size_t>(m)]; q >= 0 && row < 0; q = next[static_cast<size_t>(q)])
         if (rows[static_cast<size_t>(q)].first == key) row = rows[static_cast<size_t>(q)].second;
       if (row < 0) {
-        row = static_cast<int>(uv.size() / 2);
+        row = static_cast<int>(nv + static_cast<Eigen::Index>(extra.size() / 2));
         double u = 0, v = 0;
         for (int j = 0; j < 3; ++j)
           if (key[static_cast<size_t>(j)] >= 0) {
             u += weight(m, j) * in.uv(key[static_cast<size_t>(j)], 0);
             v += weight(m, j) * in.uv(key[static_cast<size_t>(j)], 1);
           }
-        uv.push_back(u), uv.push_back(v);
+        extra.push_back(u), extra.push_back(v);
         rows.emplace_back(key, row);
         next.push_back(head[static_cast<size_t>(m)]);
         head[static_cast<size_t>(m)] = static_cast<int>(rows.size()) - 1;
@@ -624,7 +628,12 @@ SurfaceAttributes carry_side(const OverlayResult& o, const Faces& F, const Surfa
       out.uv_faces(f, k) = row;
     }
   }
-  out.uv = Eigen::Map<const TexCoords>(uv.data(), static_cast<Eigen::Index>(uv.size() / 2), 2);
+  if (!extra.empty()) {
+    uv.conservativeResize(nv + static_cast<Eigen::Index>(extra.size() / 2), 2);
+    uv.bottomRows(static_cast<Eigen::Index>(extra.size() / 2)) =
+        Eigen::Map<const TexCoords>(extra.data(), static_cast<Eigen::Index>(extra.size() / 2), 2);
+  }
+  out.uv = std::move(uv);
   return out;
 }
 
