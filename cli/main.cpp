@@ -232,8 +232,8 @@ int cmd_param(const ParamArgs& a) {
     std::cerr << "spheremorph: " << a.input << ": ";
     if (!run.meets_eps())
       std::cerr << "the map's smallest det " << s.certificate.min_det << " is below the requested eps " << run.eps << " ("
-                << to_string(s.status) << ", " << s.native_status << "; a mesh whose faces differ in size by more than"
-                << " about 1/--eps needs a smaller --eps, e.g. --eps " << a.eps * s.certificate.min_det / run.eps
+                << to_string(s.status) << ", " << s.native_status << "; "
+                << below_eps_advice(run, lm.mesh, a.eps, req.start.rows() > 0 ? InitMethod::Given : req.init, a.solver)
                 << ")";
     else if (s.end_state == EndState::FinalIterate) {
       std::cerr << "solver did not converge (" << to_string(s.status) << ", " << s.native_status << ")";

@@ -2,10 +2,14 @@
 
 #include <unistd.h>
 
+#include <Eigen/Geometry>
+
 #include <chrono>
+#include <cmath>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <sstream>
 #include <thread>
 
@@ -35,7 +39,15 @@ std::string cpu_model() {
 
 nlohmann::json init_json(const InitResult& r) {
   return {{"method", to_string(r.method)}, {"success", r.success},   {"iterations", r.iterations},
-          {"time_s", r.time_s},            {"message", r.message},   {"certificate", certificate_json(r.certificate)}};
+          {"time_s", r.time_s},            {"message", r.message},   {"certificate", certificate_json(r.certificate)},
+          {"left_because", r.left_because}};
+}
+
+nlohmann::json solve_json(const SolverSummary& s) {
+  return {{"status", to_string(s.status)},      {"solver_status", s.native_status},
+          {"iterations", s.iterations},         {"time_s", s.time_s},
+          {"initial_objective", s.initial_objective}, {"objective", s.final_objective},
+          {"end_state", to_string(s.end_state)}, {"message", s.message}};
 }
 }  // namespace
 
@@ -66,11 +78,26 @@ bool ParamRun::succeeded() const {
                    ((s == SolveStatus::Converged || s == SolveStatus::Acceptable) && solve.end_state == EndState::FinalIterate));
 }
 
+std::string stuck_at_start(const SolverSummary& s) {
+  if (s.status != SolveStatus::Failed && s.status != SolveStatus::Infeasible && s.status != SolveStatus::InvalidStart)
+    return "";
+  const std::string how = std::string(to_string(s.status)) + ", " + s.native_status;
+  if (s.iterations == 0) return how + " after 0 steps";
+  if (s.end_state == EndState::Start || s.end_state == EndState::Invalid) return how + ", no valid iterate left the start";
+  if (!(s.final_objective < s.initial_objective))
+    return how + " after " + std::to_string(s.iterations) + " steps, none below the start's objective";
+  return "";
+}
+
 ParamRun run_param(const TriMesh& mesh, const ParamRequest& req) {
-  const auto t0 = Clock::now();
   auto backend = create_backend(req.solver);
   if (!backend) throw std::invalid_argument("unknown or not compiled-in solver '" + req.solver + "'");
-  check_backend_options(*backend, req.solver_options);  // a bad option is a usage error, before any work
+  return run_param(mesh, req, *backend);
+}
+
+ParamRun run_param(const TriMesh& mesh, const ParamRequest& req, Backend& backend) {
+  const auto t0 = Clock::now();
+  check_backend_options(backend, req.solver_options);  // a bad option is a usage error, before any work
   ParamRun run;
   run.centre = surface_centroid(mesh);
   run.target = central_projection(mesh, run.centre);
@@ -80,6 +107,7 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& req) {
 
   InitOptions init_options = req.init_options;
   init_options.laplace_min_det_fraction = req.eps_fraction;
+  std::unique_ptr<AutoStarts> chain;
   if (req.start.rows() > 0) {
     if (req.start.rows() != mesh.num_vertices())
       throw std::invalid_argument("the given start has " + std::to_string(req.start.rows()) + " rows, the mesh " +
@@ -90,11 +118,14 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& req) {
     run.init.success = run.init.certificate.valid;
     run.init.message = "start read from " + req.start_source +
                        (run.init.success ? "" : ": not a certified-valid map (" + run.init.certificate.report() + ")");
+  } else if (req.init == InitMethod::Auto) {
+    chain = std::make_unique<AutoStarts>(mesh, run.target, init_options, req.eps_fraction);
+    chain->next();
+    run.init = chain->result();
   } else {
     run.init = compute_start(mesh, run.target, req.init, init_options, req.eps_fraction);
   }
   run.time_init_s = seconds_since(t0);
-  const auto t1 = Clock::now();
   if (!run.init.success) {
     run.solve.backend = req.solver;
     run.solve.status = SolveStatus::InvalidStart;
@@ -106,12 +137,89 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& req) {
     run.solve.end_state = EndState::Invalid;
     run.solve.initial_objective = run.solve.final_objective = problem.objective(run.init.X.data());
   } else {
-    run.solve = backend->solve(problem, run.init.X, req.solver_options);
+    for (;;) {
+      const auto t1 = Clock::now();
+      run.solve = backend.solve(problem, run.init.X, req.solver_options);
+      run.time_solve_s += seconds_since(t1);
+      // --init auto: a start the back-end cannot leave is left for the next one in the auto order
+      const std::string why = chain && chain->has_current() ? stuck_at_start(run.solve) : "";
+      if (why.empty()) break;
+      chain->leave(req.solver + " could not leave the " + to_string(run.init.method) + " start (" + why + ")");
+      const auto t2 = Clock::now();
+      const bool more = chain->next();
+      run.time_init_s += seconds_since(t2);
+      if (!more) break;  // none left: the last solve is the result
+      StartTry t;
+      t.method = run.init.method;
+      t.solve = std::move(run.solve);
+      t.solve.X.resize(0, 3);
+      t.why = why;
+      run.left_starts.push_back(std::move(t));
+      run.init = chain->result();
+    }
+    if (chain) {
+      Points X = std::move(run.init.X);
+      run.init = chain->result();  // the whole chain's message and attempts
+      run.init.X = std::move(X);
+    }
   }
-  run.time_solve_s = seconds_since(t1);
   run.time_total_s = seconds_since(t0);
   run.valid = run.solve.end_state != EndState::Invalid && run.solve.certificate.valid;
   return run;
+}
+
+std::string below_eps_advice(const ParamRun& run, const TriMesh& mesh, double eps_fraction, InitMethod init_requested,
+                             const std::string& solver) {
+  const SolverSummary& s = run.solve;
+  const double mean_det = run.eps / eps_fraction;  // 8 pi / |F|
+  const double share = s.certificate.min_det / mean_det;  // the map's smallest det, as a fraction of the mean face's
+  double total = 0, smallest = HUGE_VAL;
+  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
+    const Eigen::Vector3d a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)), c = mesh.V.row(mesh.F(f, 2));
+    const double area = 0.5 * (b - a).cross(c - a).norm();
+    total += area;
+    smallest = std::min(smallest, area);
+  }
+  const double face_share = total > 0 ? smallest * mesh.F.rows() / total : 0;  // smallest face / mean face
+  std::ostringstream m;
+  m.precision(3);
+  m << "the map's smallest det is " << share << " of the mean face's det and the mesh's smallest face " << face_share
+    << " of the mean face's area; ";
+  const bool moved = s.iterations > 0 && s.end_state != EndState::Start;
+  std::vector<std::string> tries;
+  if (init_requested == InitMethod::Auto) {
+    if (run.init.method != InitMethod::Multilevel && run.init.method != InitMethod::Given) tries.push_back("--init multilevel");
+  } else if (init_requested != InitMethod::Multilevel) {
+    tries.push_back("--init auto");
+    tries.push_back("--init multilevel");
+  }
+  if (solver != "ipopt") tries.push_back("--solver ipopt");
+  auto alternatives = [&](std::vector<std::string> t) {
+    std::string out;
+    for (size_t i = 0; i < t.size(); ++i) out += (i == 0 ? "" : i + 1 == t.size() ? " or " : ", ") + t[i];
+    return out;
+  };
+  if (!moved) {
+    m << solver << " could not move from the " << to_string(run.init.method) << " start";
+    if (init_requested == InitMethod::Auto && !run.left_starts.empty()) {
+      std::vector<std::string> left;
+      for (const auto& t : run.left_starts) left.push_back(std::string("the ") + to_string(t.method) + " start");
+      m << " (nor from " << alternatives(left) << ")";
+    }
+    m << ", so a smaller --eps is not the remedy";
+    if (!tries.empty()) m << "; try " << alternatives(tries);
+    return m.str();
+  }
+  if (face_share < eps_fraction && share >= 1e-3 * face_share && share >= 1e-12) {
+    m << "a mesh whose faces differ in size by more than about 1/--eps needs a smaller --eps, e.g. --eps " << std::setprecision(2)
+      << eps_fraction * s.certificate.min_det / run.eps;
+    return m.str();
+  }
+  m << "the mesh's face sizes do not explain it, so a smaller --eps is not the remedy: the solve stopped before "
+       "lifting the thin faces of its start";
+  tries.insert(tries.begin(), "a larger --max-iter or --time-limit");
+  m << "; try " << alternatives(tries);
+  return m.str();
 }
 
 nlohmann::json run_identity() {
@@ -155,10 +263,24 @@ nlohmann::json param_stats(const LoadedMesh& in, const std::string& input_path, 
   j["init_valid"] = run.init.success;
   j["init_iterations"] = run.init.iterations;
   j["init_message"] = run.init.message;
+  // every start computed, why each one not used was left, and the solves from the left ones
   nlohmann::json attempts = nlohmann::json::array();
-  for (const auto& a : run.init.attempts) attempts.push_back(init_json(a));
-  if (run.init.attempts.empty()) attempts.push_back(init_json(run.init));
+  for (const auto& a : run.init.attempts) {
+    nlohmann::json aj = init_json(a);
+    aj["used"] = a.method == run.init.method;
+    for (const auto& t : run.left_starts)
+      if (t.method == a.method) aj["solve"] = solve_json(t.solve);
+    attempts.push_back(aj);
+  }
+  if (run.init.attempts.empty()) {
+    attempts.push_back(init_json(run.init));
+    attempts.back()["used"] = true;
+  }
   j["init_attempts"] = attempts;
+  nlohmann::json tried = nlohmann::json::array();  // the starts solved from, in order; the last one kept
+  for (const auto& t : run.left_starts) tried.push_back(to_string(t.method));
+  if (run.init.success) tried.push_back(to_string(run.init.method));
+  j["starts_tried"] = tried;
   j["solver"] = req.solver;
   j["iterations"] = s.iterations;
   j["evaluations"] = {{"objective", s.objective_evaluations}, {"constraints", s.constraint_evaluations},

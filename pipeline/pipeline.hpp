@@ -25,11 +25,22 @@ struct ParamRequest {
   std::string start_source;  ///< where start came from (for messages and the stats record)
 };
 
+/// A solve from a start that --init auto then left because the back-end could not leave it
+/// (stuck_at_start); the map itself is not kept.
+struct StartTry {
+  InitMethod method = InitMethod::Auto;
+  SolverSummary solve;
+  std::string why;  ///< stuck_at_start's reason
+};
+
 struct ParamRun {
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();  ///< area centroid used for eq. 7
   Points target;                                     ///< v^0
   InitResult init;
   SolverSummary solve;
+  /// --init auto: the solves from starts that were left (the back-end could not leave them), in
+  /// order; solve is the one from init, the start that was kept.
+  std::vector<StartTry> left_starts;
   int constraints = 0;  ///< |C| as the paper counts it
   double eps = 0;       ///< raw det bound
   double time_init_s = 0, time_solve_s = 0, time_total_s = 0;
@@ -43,9 +54,27 @@ struct ParamRun {
   bool succeeded() const;
 };
 
-/// Runs init + solve + certificate on a checked, outward-oriented mesh. Throws
-/// std::invalid_argument for an unknown back-end or a bad back-end option.
+/// Why a solve did not leave its start: it failed (Failed, Infeasible or InvalidStart) before any
+/// valid iterate better than the start (no step taken, the start returned, or an objective not
+/// below the start's). Empty when it left it, or stopped for another reason (converged, a limit).
+std::string stuck_at_start(const SolverSummary& s);
+
+/// Runs init + solve + certificate on a checked, outward-oriented mesh. With --init auto a start
+/// the back-end cannot leave (stuck_at_start) is left for the next start in the auto order
+/// (sm::AutoStarts: laplace, tutte, multilevel), each recorded in left_starts and in the init
+/// attempts. Throws std::invalid_argument for an unknown back-end or a bad back-end option.
 ParamRun run_param(const TriMesh& mesh, const ParamRequest& request);
+/// The same with a given back-end (tests: one that cannot leave a start).
+ParamRun run_param(const TriMesh& mesh, const ParamRequest& request, Backend& backend);
+
+/// What to do about a map written below the requested eps (!run.meets_eps()), for the message:
+/// a smaller `--eps X` only where the mesh's face sizes explain the shortfall (its smallest face
+/// is below eps_fraction of the mean face's area, and the map's smallest det is within 1e-3 of
+/// that share); otherwise the start or the solve is the cause (a back-end that could not move from
+/// a start at rounding level: another start or back-end, never an eps at rounding level).
+/// init_requested and solver as the request named them.
+std::string below_eps_advice(const ParamRun& run, const TriMesh& mesh, double eps_fraction, InitMethod init_requested,
+                             const std::string& solver);
 
 /// The stats record of a run (see README, "Stats record").
 nlohmann::json param_stats(const LoadedMesh& input, const std::string& input_path, const ParamRequest& request,

@@ -10,8 +10,9 @@
 //  - tutte: valid by construction: remove one vertex's star, Tutte-embed the remaining disk with
 //    convex (mean-value) weights inside a circle, inverse stereographic projection with the
 //    removed vertex at the pole, then Moebius balancing against clustering.
-//  - auto: laplace, falling back to tutte when laplace does not unfold (sm::compute_start in
-//    starts/multilevel.hpp goes on to the multilevel start when tutte is unusable in floating point).
+//  - auto: laplace, falling back to tutte when laplace does not unfold (sm::AutoStarts in
+//    starts/multilevel.hpp goes on to the multilevel start when tutte is unusable in floating
+//    point, or when the back-end cannot leave the start it was given).
 //  - multilevel: coarse-to-fine (solve a decimated mesh, re-insert vertices validly); it needs a
 //    back-end, so it is declared in starts/multilevel.hpp (sm::multilevel_init, target
 //    sm_multilevel), not in initial_map.
@@ -50,6 +51,9 @@ struct InitResult {
   std::string message;            ///< why it failed, or notes (e.g. "laplace did not unfold; tutte used")
   Certificate certificate;        ///< certificate of X
   std::vector<InitResult> attempts; ///< for auto: every method tried, in order (without nesting)
+  /// (auto, sm::AutoStarts) why auto passed over this start: it did not unfold, is not valid, has
+  /// too many floating-point dets <= 0, or the back-end could not leave it; empty for the one used
+  std::string left_because;
 };
 
 /// Computes the initial map. target: v^0 (#V x 3, unit vectors, eq. 7); mesh must be closed,

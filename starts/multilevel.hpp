@@ -25,6 +25,7 @@
 // SM_MULTILEVEL_DEBUG=1 prints each level's min scaled det and objective (after insertion, after
 // the centring sweeps, after the level solve) to stderr.
 #include <string>
+#include <vector>
 
 #include "init_maps.hpp"
 #include "mesh.hpp"
@@ -73,11 +74,53 @@ InitResult multilevel_init(const TriMesh& mesh, const Points& target, const Mult
 /// nonpositive (optional): the number of faces where it is <= 0.
 double min_floating_point_det(const Faces& F, const Points& X, int* nonpositive = nullptr);
 
-/// (compute_start.cpp) Any start: multilevel_init for InitMethod::Multilevel (eps_fraction and init options taken
-/// over), initial_map otherwise. For InitMethod::Auto, when neither laplace nor tutte gives a
-/// valid map, or the valid one has more than 0.1% of its faces with a floating-point det <= 0
-/// (valid in exact arithmetic only: no barrier method can start from it), the multilevel start is
-/// used instead if it is valid with positive floating-point dets; the message and attempts say so.
+/// (compute_start.cpp) The auto order as a sequence: the laplace start, the tutte start, the
+/// multilevel start, each computed only when the previous one is passed over. A start is offered
+/// when it is certified valid and at most 0.1% of its faces have a floating-point det <= 0 (the
+/// multilevel start: none; its own fallback to the auto start is not offered again); the others
+/// are passed over, their left_because saying why. sm::run_param walks it for --init auto: when
+/// its back-end cannot leave the offered start (a failure at step 0, or before any valid iterate
+/// better than the start: newton on a tutte start whose smallest det is at rounding level), it
+/// calls leave(why) and next() again.
+class AutoStarts {
+ public:
+  AutoStarts(const TriMesh& mesh, const Points& target, const InitOptions& init, double eps_fraction);
+  /// Computes the starts that follow in the auto order until one can be offered (current());
+  /// false when none is left. Passing over a start that was offered and not left records
+  /// "the next start in the auto order was asked for".
+  bool next();
+  /// The start offered by the last next() that returned true.
+  const InitResult& current() const { return attempts_.at(static_cast<size_t>(current_)); }
+  bool has_current() const { return current_ >= 0; }
+  /// The caller's back-end could not leave current(): why (its left_because, and the message).
+  void leave(const std::string& why);
+  /// Every start computed so far, in order, each with left_because (empty: offered and not left).
+  const std::vector<InitResult>& attempts() const { return attempts_; }
+  /// What compute_start returns for InitMethod::Auto: the offered start (after the back-end left
+  /// every one, the last offered; when none was offered, the last valid laplace or tutte start,
+  /// else the last one computed), the whole chain's message and time, and every start in
+  /// attempts (without their maps).
+  InitResult result() const;
+
+ private:
+  std::string unusable_reason(const InitResult& r, InitMethod expected) const;
+  const TriMesh& mesh_;
+  const Points& target_;
+  InitOptions init_;
+  double eps_fraction_;
+  int stage_ = 0;     // the next start to compute: 0 laplace, 1 tutte, 2 multilevel, 3 none left
+  int current_ = -1;  // index in attempts_ of the offered start
+  int last_offered_ = -1;
+  std::vector<InitResult> attempts_;
+  std::string message_, pending_;  // pending_: why the last start was passed over, for the message
+  bool left_ = false, exhausted_ = false;
+  double time_s_ = 0;
+};
+
+/// (compute_start.cpp) Any start: multilevel_init for InitMethod::Multilevel (eps_fraction and init
+/// options taken over), initial_map otherwise; for InitMethod::Auto the first start AutoStarts
+/// offers (laplace when it unfolds, else tutte, else the multilevel start; the message and
+/// attempts say which were passed over and why). An Auto result's attempts hold no maps.
 InitResult compute_start(const TriMesh& mesh, const Points& target, InitMethod method, const InitOptions& init,
                          double eps_fraction);
 

@@ -23,6 +23,8 @@ sm_unit_test(test_newton SOURCES test_newton.cpp LIBS sm_solvers sm_starts)
 sm_unit_test(test_conformance SOURCES test_conformance.cpp LIBS sm_solvers sm_starts)
 sm_unit_test(test_backend_options SOURCES test_backend_options.cpp LIBS sm_solver_api)
 sm_unit_test(test_multilevel SOURCES test_multilevel.cpp LIBS sm_multilevel)
+# --init auto as a sequence of starts, walked on when the back-end cannot leave one (issue 17).
+sm_unit_test(test_auto_starts SOURCES test_auto_starts.cpp LIBS sm_pipeline)
 
 # The feature stage (paper Section 5): concavity, regions, region graph, matching, landmarks and
 # the feature-guided map, each step alone.
