@@ -129,6 +129,7 @@ struct ParamArgs {
   std::vector<std::string> ipopt_options, solver_options;
   std::string start;  // param --start FILE
   bool quiet = false;
+  bool allow_invalid_start = false;
 };
 
 // The parameterization request of the options shared by `param` and `morph`.
@@ -144,6 +145,7 @@ ParamRequest param_request(const ParamArgs& a) {
   req.solver_options.tolerance = a.tol;
   req.solver_options.time_limit_s = a.time_limit;
   req.init_options.laplace_max_iterations = a.laplace_max_iter;
+  req.allow_invalid_start = a.allow_invalid_start;
   for (const auto& kv : a.ipopt_options) {
     auto eq = kv.find('=');
     if (eq == std::string::npos || eq == 0) throw std::invalid_argument("--ipopt-option expects KEY=VALUE, got '" + kv + "'");
@@ -172,6 +174,9 @@ void add_param_options(CLI::App* c, ParamArgs& pa) {
   c->add_option("--laplace-max-iter", pa.laplace_max_iter, "cap of the Laplacian smoothing init")->check(CLI::PositiveNumber)->capture_default_str();
   c->add_option("--solver-option", pa.solver_options, "back-end option KEY=VALUE (repeatable; see `spheremorph solvers`)");
   c->add_option("--ipopt-option", pa.ipopt_options, "Ipopt option KEY=VALUE (repeatable; --solver ipopt only)");
+  c->add_flag("--allow-invalid-start", pa.allow_invalid_start,
+              "solve from the start even when it is not a valid map (back-ends with accepts_invalid_start: ipopt); "
+              "the end is still certified");
   c->add_flag("-q,--quiet", pa.quiet, "no progress or summary on stderr");
 }
 
@@ -215,7 +220,9 @@ int cmd_param(const ParamArgs& a) {
   if (!a.quiet)
     std::cerr << "spheremorph: " << a.input << ": |V|=" << lm.mesh.num_vertices() << " |F|=" << lm.mesh.num_faces()
               << " |C|=" << run.constraints << "  init " << to_string(run.init.method) << " ("
-              << run.init.iterations << " it, " << run.init.time_s << " s)  solver " << s.backend << ": "
+              << run.init.iterations << " it, " << run.init.time_s << " s"
+              << (run.started_from_invalid ? "; not a valid map, solved from as it is: --allow-invalid-start" : "")
+              << ")  solver " << s.backend << ": "
               << to_string(s.status) << " (" << s.native_status << "), " << s.iterations << " it, "
               << run.time_solve_s << " s  objective " << s.final_objective << "  valid "
               << (run.valid ? "yes" : "NO") << "  total " << run.time_total_s << " s\n";
@@ -424,7 +431,8 @@ int main(int argc, char** argv) {
       for (const auto& b : available_backends())
         std::cout << b.name << ": " << b.description << "\n    exact_hessian=" << b.exact_hessian
                   << " sparse=" << b.sparse << " sphere_as_constraints=" << b.handles_equalities
-                  << " feasible_iterates=" << b.feasible_iterates << "\n";
+                  << " feasible_iterates=" << b.feasible_iterates << " edge_constraints=" << b.edge_constraints
+                  << " accepts_invalid_start=" << b.accepts_invalid_start << "\n";
       return kOk;
     }
   } catch (const InputError& e) {

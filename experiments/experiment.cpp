@@ -18,7 +18,10 @@
 //                (sm::decimate_to_vertices, OpenMesh's Decimater) to a level of detail of that size
 //   inits        laplace | barycentric | tutte | auto
 //   solvers      each a back-end name (see `spheremorph solvers`) or {"name": B, "label": L,
-//                "options": {KEY: VALUE}} (back-end options, e.g. nlopt's algorithm)
+//                "options": {KEY: VALUE}, "allow_invalid_start": true} (back-end options, e.g.
+//                nlopt's algorithm; allow_invalid_start: solve from a start that is not a valid map,
+//                as `param --allow-invalid-start`, only for a back-end that accepts_invalid_start;
+//                it does not change the label: a valid start is solved the same either way)
 //   constraints  per-face | paper (default ["per-face"])
 //   repeats      runs of each cell (default 1)
 //   time_limit_s per-run solver wall-clock limit (default 0: none; --time-limit overrides)
@@ -29,7 +32,9 @@
 // row, the load average before and after the run and the shard. The record's file name is the
 // run key (mesh, init, solver label, constraint mode, repeat), so sharded or repeated batches
 // write distinct files and merging is a union of folders. --shard I/N (0 <= I < N) runs the runs
-// whose matrix index is I modulo N. --list prints the shard's run keys and runs nothing.
+// whose matrix index is I modulo N. --only KEY (repeatable) runs only the runs of those keys (each
+// must be a run key of the matrix, as --list prints them): rerunning chosen rows of a table.
+// --list prints the shard's run keys and runs nothing.
 // --skip-existing leaves runs whose record file already exists and is a record of the run
 // (resuming an interrupted batch); a file that is not (cut short, not JSON) is run again.
 // --check checks the declaration (below) and its meshes, and runs nothing.
@@ -99,12 +104,14 @@ using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
 const char* kUsage =
-    "usage: sm_experiment FILE.json [--shard I/N] [--out DIR] [--time-limit S] [--skip-existing] [--list | --check]\n"
+    "usage: sm_experiment FILE.json [--shard I/N] [--only KEY]... [--out DIR] [--time-limit S] [--skip-existing]\n"
+    "                               [--list | --check]\n"
     "       sm_experiment merge DIR... --csv OUT.csv [--md OUT.md] [--fit] [--plot OUT.png] [--title T]\n"
     "                               [--constraints per-face|paper]\n"
     "       sm_experiment pairs FILE.json [--out DIR] [--skip-existing] [--check]   (feature pairs, Table 3)\n"
     "       sm_experiment merge-pairs DIR... --csv OUT.csv [--md OUT.md]\n"
     "  --shard I/N      run every N-th run of the matrix, starting at index I (0 <= I < N)\n"
+    "  --only KEY       run only the run of this key (repeatable; a key of the matrix, as --list prints)\n"
     "  --out DIR        records go to DIR/<name>/ (default: the source tree's results/experiments,\n"
     "                   " SM_SOURCE_DIR "/results/experiments)\n"
     "  --time-limit S   per-run solver limit in seconds, in [0, 1e9] (overrides the declaration's time_limit_s)\n"
@@ -144,6 +151,7 @@ struct MeshDecl {
 struct SolverDecl {
   std::string name, label;
   std::vector<std::pair<std::string, std::string>> options;
+  bool allow_invalid_start = false;
 };
 
 struct Declaration {
@@ -400,10 +408,16 @@ Declaration read_declaration(const std::string& path) {
       if (s.is_string()) {
         sd.name = s.get<std::string>();
       } else if (s.is_object()) {
-        check_fields(s, {"name", "label", "options"}, "a solver", path);
+        check_fields(s, {"name", "label", "options", "allow_invalid_start"}, "a solver", path);
         if (!s.contains("name")) throw fail("a solver object needs 'name'");
         sd.name = string_field(s, "name", "", " of a solver", path);
         sd.label = string_field(s, "label", "", " of solver " + sd.name, path);
+        if (s.contains("allow_invalid_start")) {
+          if (!s.at("allow_invalid_start").is_boolean())
+            throw field_error(path, "allow_invalid_start", " of solver " + sd.name,
+                              "true or false, got " + got(s.at("allow_invalid_start")));
+          sd.allow_invalid_start = s.at("allow_invalid_start").get<bool>();
+        }
         if (s.contains("options")) {
           if (!s.at("options").is_object()) throw fail("solver " + sd.name + ": 'options' must be an object");
           for (const auto& kv : s.at("options").items()) {
@@ -423,7 +437,11 @@ Declaration read_declaration(const std::string& path) {
         for (const auto& [k, v] : sd.options) sd.label += "-" + v;
       }
       sd.label = safe_key(sd.label);
-      if (!create_backend(sd.name)) throw fail("unknown or not compiled-in solver '" + sd.name + "'");
+      const auto backend = create_backend(sd.name);
+      if (!backend) throw fail("unknown or not compiled-in solver '" + sd.name + "'");
+      if (sd.allow_invalid_start && !backend->info().accepts_invalid_start)
+        throw fail("solver " + sd.name + ": allow_invalid_start, but the " + sd.name +
+                   " back-end cannot start from a map that is not valid (see `spheremorph solvers`: accepts_invalid_start)");
       if (!labels.insert(sd.label).second) throw fail("solver label " + sd.label + " is declared twice");
       d.solvers.push_back(sd);
     }
@@ -481,6 +499,7 @@ ParamRequest make_request(const Declaration& d, const RunSpec& rs, double time_l
   if (d.max_iterations > 0) req.solver_options.max_iterations = d.max_iterations;
   req.solver_options.backend_options = d.solvers[rs.solver].options;
   req.solver_options.keep_trace = false;
+  req.allow_invalid_start = d.solvers[rs.solver].allow_invalid_start;
   return req;
 }
 
@@ -564,6 +583,7 @@ int run_declaration(int argc, char** argv) {
   int shard_i = 0, shard_n = 1;
   double time_limit = -1;
   bool skip_existing = false, list = false, check = false;
+  std::vector<std::string> only;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&]() -> std::string {
@@ -595,6 +615,8 @@ int run_declaration(int argc, char** argv) {
       } catch (const std::invalid_argument& e) {
         usage_error(e.what());
       }
+    } else if (arg == "--only") {
+      only.push_back(value());
     } else if (arg == "--skip-existing") {
       skip_existing = true;
     } else if (arg == "--list") {
@@ -617,8 +639,13 @@ int run_declaration(int argc, char** argv) {
   try {
     d = read_declaration(file);
     const std::vector<RunSpec> all = build_matrix(d);
+    for (const std::string& k : only)
+      if (std::none_of(all.begin(), all.end(), [&](const RunSpec& r) { return r.key == k; }))
+        throw DeclarationError(file + ": --only " + k + ": no run of the matrix has this key (see --list)");
     for (const RunSpec& r : all)
-      if (r.index % shard_n == shard_i) mine.push_back(r);
+      if (r.index % shard_n == shard_i &&
+          (only.empty() || std::find(only.begin(), only.end(), r.key) != only.end()))
+        mine.push_back(r);
     if (list) {
       for (const RunSpec& r : mine) std::cout << r.index << " " << r.key << "\n";
       return 0;
@@ -728,6 +755,7 @@ struct Row {
   int run_index = 0, repeat = 0, V = 0, F = 0, C = 0, iterations = 0, init_iterations = 0;
   double time_s = 0, time_init_s = 0, time_solve_s = 0, objective = 0, min_det = 0;
   bool valid = false, succeeded = false;
+  bool folded_start = false;  ///< solved from a start that is not a valid map (allow_invalid_start)
   double paper_iterations = NAN, paper_time_s = NAN;
 };
 
@@ -757,6 +785,7 @@ Row to_row(const json& r) {
   w.min_det = r.at("min_det").get<double>();
   w.valid = r.at("valid").get<bool>();
   w.succeeded = r.at("succeeded").get<bool>();
+  w.folded_start = r.value("started_from_invalid", false);
   if (r.contains("paper") && r.at("paper").is_object()) {
     const json& p = r.at("paper");
     if (p.contains("iterations")) w.paper_iterations = p.at("iterations").get<double>();
@@ -832,8 +861,8 @@ const Row* median_row(std::vector<const Row*> g) {
 
 std::string flag(const Row& r) {
   if (!r.valid) return " INVALID";
-  if (r.succeeded) return "";
-  return " " + r.status;
+  if (r.succeeded) return r.folded_start ? " (folded start)" : "";
+  return " " + r.status + (r.folded_start ? " (folded start)" : "");
 }
 
 int merge(int argc, char** argv) {
@@ -954,7 +983,7 @@ int merge(int argc, char** argv) {
     std::ostringstream& o = csv_text;
     o << "model,init,solver,V,F,C,iterations,time_s,valid,constraints,status,end_state,objective,min_det,"
          "init_iterations,time_init_s,time_solve_s,paper_iterations,paper_time_s,iterations_ratio,time_ratio,"
-         "repeat,load_average_before,experiment,mesh,run_key\n";
+         "repeat,load_average_before,experiment,mesh,run_key,started_from_invalid\n";
     auto q = csv_field;
     for (const Row& r : rows)
       o << q(r.model) << "," << q(r.init) << "," << q(r.solver) << "," << r.V << "," << r.F << "," << r.C << ","
@@ -964,7 +993,7 @@ int merge(int argc, char** argv) {
         << fmt("%.4f", r.time_solve_s) << "," << num(r.paper_iterations, "%.0f") << "," << num(r.paper_time_s, "%.1f")
         << "," << num(ratio(r.iterations, r.paper_iterations), "%.3f") << ","
         << num(ratio(r.time_s, r.paper_time_s), "%.4f") << "," << r.repeat << "," << q(r.load) << ","
-        << q(r.experiment) << "," << q(r.mesh) << "," << q(r.run_key) << "\n";
+        << q(r.experiment) << "," << q(r.mesh) << "," << q(r.run_key) << "," << (r.folded_start ? "yes" : "no") << "\n";
   }
 
   // From here on the names are Markdown table cells (and plot titles, where a solver label from
@@ -1004,14 +1033,20 @@ int merge(int argc, char** argv) {
   for (const auto& d : dirs) o << " " << d;
   o << "`: " << rows.size() << " run(s). time_s = initial map + solve (as the paper's 'total time'); "
     << "status other than converged/not_run is shown after the number; `valid` is the exact certificate "
-       "of the returned map. Ratios are ours / paper's.\n\n";
+       "of the returned map. Ratios are ours / paper's.";
+  if (std::any_of(rows.begin(), rows.end(), [](const Row& r) { return r.folded_start; }))
+    o << " A status marked \"(folded start)\" is of a solve started from a map that is not valid (some det < 0), "
+         "which only a back-end that accepts such a start was given (`allow_invalid_start` in the declaration, "
+         "`param --allow-invalid-start`); its end is certified like any other.";
+  o << "\n\n";
   o << "## Runs\n\n| model | init | solver | constraints | V | F | C | iterations | time_s | valid | status | objective | "
        "min_det | paper it | paper s | it ratio | time ratio | load |\n"
        "|---|---|---|---|---:|---:|---:|---:|---:|---|---|---:|---:|---:|---:|---:|---:|---|\n";
   for (const Row& r : rows)
     o << "| " << r.model << " | " << r.init << " | " << r.solver << " | " << r.constraints << " | " << r.V << " | "
       << r.F << " | " << r.C << " | " << r.iterations << " | " << fmt("%.3f", r.time_s) << " | "
-      << (r.valid ? "yes" : "NO") << " | " << r.status << " | " << fmt("%.6g", r.objective) << " | "
+      << (r.valid ? "yes" : "NO") << " | " << r.status << (r.folded_start ? " (folded start)" : "") << " | "
+      << fmt("%.6g", r.objective) << " | "
       << fmt("%.3g", r.min_det) << " | " << num(r.paper_iterations, "%.0f") << " | " << num(r.paper_time_s, "%.1f")
       << " | " << num(ratio(r.iterations, r.paper_iterations), "%.2f") << " | "
       << num(ratio(r.time_s, r.paper_time_s), "%.4f") << " | " << r.load << " |\n";

@@ -203,7 +203,7 @@ MorphRun run_morph(const std::string& path_a, const std::string& path_b, const s
   if (req.sphere_a.empty() || req.sphere_b.empty()) {  // a map will be computed: check the request first
     auto backend = create_backend(req.param.solver);
     if (!backend) throw std::invalid_argument("unknown or not compiled-in solver '" + req.param.solver + "'");
-    check_backend_options(*backend, req.param.solver_options);
+    check_param_request(*backend, req.param);
   }
   RemoveIfLeftEmpty guard{dir, prepare_output_dir(dir)};  // refuse an unusable DIR before any expensive work
   remove_abandoned_staging(dir);

@@ -95,9 +95,21 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& req) {
   return run_param(mesh, req, *backend);
 }
 
+void check_param_request(Backend& backend, const ParamRequest& req) {
+  check_backend_options(backend, req.solver_options);
+  if (req.allow_invalid_start && !backend.info().accepts_invalid_start) {
+    std::string can;
+    for (const auto& b : available_backends())
+      if (b.accepts_invalid_start) can += (can.empty() ? "" : ", ") + b.name;
+    throw std::invalid_argument("--allow-invalid-start: the " + backend.info().name +
+                                " back-end cannot start from a map that is not valid (it needs every det > 0 at its "
+                                "start); back-ends that can: " + (can.empty() ? "none in this build" : can));
+  }
+}
+
 ParamRun run_param(const TriMesh& mesh, const ParamRequest& req, Backend& backend) {
   const auto t0 = Clock::now();
-  check_backend_options(backend, req.solver_options);  // a bad option is a usage error, before any work
+  check_param_request(backend, req);  // a bad option is a usage error, before any work
   ParamRun run;
   run.centre = surface_centroid(mesh);
   run.target = central_projection(mesh, run.centre);
@@ -126,7 +138,11 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& req, Backend& backen
     run.init = compute_start(mesh, run.target, req.init, init_options, req.eps_fraction);
   }
   run.time_init_s = seconds_since(t0);
-  if (!run.init.success) {
+  // --allow-invalid-start: a start that is not a valid map is solved from as it is (the back-end
+  // can take it); its end is certified like any other.
+  run.started_from_invalid = !run.init.success && req.allow_invalid_start && run.init.X.rows() == mesh.num_vertices() &&
+                             run.init.X.allFinite();
+  if (!run.init.success && !run.started_from_invalid) {
     run.solve.backend = req.solver;
     run.solve.status = SolveStatus::InvalidStart;
     run.solve.native_status = "not_started";
@@ -142,7 +158,7 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& req, Backend& backen
       run.solve = backend.solve(problem, run.init.X, req.solver_options);
       run.time_solve_s += seconds_since(t1);
       // --init auto: a start the back-end cannot leave is left for the next one in the auto order
-      const std::string why = chain && chain->has_current() ? stuck_at_start(run.solve) : "";
+      const std::string why = chain && chain->has_current() && !run.started_from_invalid ? stuck_at_start(run.solve) : "";
       if (why.empty()) break;
       chain->leave(req.solver + " could not leave the " + to_string(run.init.method) + " start (" + why + ")");
       const auto t2 = Clock::now();
@@ -261,6 +277,8 @@ nlohmann::json param_stats(const LoadedMesh& in, const std::string& input_path, 
   if (req.start.rows() > 0) j["start_file"] = req.start_source;
   j["init"] = to_string(run.init.method);
   j["init_valid"] = run.init.success;
+  j["allow_invalid_start"] = req.allow_invalid_start;
+  j["started_from_invalid"] = run.started_from_invalid;
   j["init_iterations"] = run.init.iterations;
   j["init_message"] = run.init.message;
   // every start computed, why each one not used was left, and the solves from the left ones
@@ -279,7 +297,7 @@ nlohmann::json param_stats(const LoadedMesh& in, const std::string& input_path, 
   j["init_attempts"] = attempts;
   nlohmann::json tried = nlohmann::json::array();  // the starts solved from, in order; the last one kept
   for (const auto& t : run.left_starts) tried.push_back(to_string(t.method));
-  if (run.init.success) tried.push_back(to_string(run.init.method));
+  if (run.init.success || run.started_from_invalid) tried.push_back(to_string(run.init.method));
   j["starts_tried"] = tried;
   j["solver"] = req.solver;
   j["iterations"] = s.iterations;

@@ -23,6 +23,11 @@ struct ParamRequest {
   /// start that is not certified valid is reported as InvalidStart like a failed initial map.
   Points start;
   std::string start_source;  ///< where start came from (for messages and the stats record)
+  /// Solve from the start even when it is not a valid map (`--allow-invalid-start`): only for a
+  /// back-end whose info says accepts_invalid_start (ipopt), else the request is refused
+  /// (std::invalid_argument, before any work). The end is certified as always: an invalid end is
+  /// never a valid map.
+  bool allow_invalid_start = false;
 };
 
 /// A solve from a start that --init auto then left because the back-end could not leave it
@@ -41,6 +46,8 @@ struct ParamRun {
   /// --init auto: the solves from starts that were left (the back-end could not leave them), in
   /// order; solve is the one from init, the start that was kept.
   std::vector<StartTry> left_starts;
+  /// The solve started from a map that is not valid (allow_invalid_start).
+  bool started_from_invalid = false;
   int constraints = 0;  ///< |C| as the paper counts it
   double eps = 0;       ///< raw det bound
   double time_init_s = 0, time_solve_s = 0, time_total_s = 0;
@@ -66,6 +73,10 @@ std::string stuck_at_start(const SolverSummary& s);
 ParamRun run_param(const TriMesh& mesh, const ParamRequest& request);
 /// The same with a given back-end (tests: one that cannot leave a start).
 ParamRun run_param(const TriMesh& mesh, const ParamRequest& request, Backend& backend);
+
+/// The checks run_param makes before any work: back-end options (check_backend_options) and
+/// allow_invalid_start against the back-end's capability. Throws std::invalid_argument.
+void check_param_request(Backend& backend, const ParamRequest& request);
 
 /// What to do about a map written below the requested eps (!run.meets_eps()), for the message:
 /// a smaller `--eps X` only where the mesh's face sizes explain the shortfall (its smallest face

@@ -138,6 +138,64 @@ TEST_F(Cli, AMapBelowTheRequestedEpsIsNotASuccess) {
   EXPECT_EQ(run("check " + p("tube.obj") + " " + p("t.obj")), 0) << out_;
 }
 
+// A map of bumpy.off with one vertex reflected across a neighbour: a few faces folded.
+void write_folded_start(const std::string& valid_map, const std::string& out) {
+  TriMesh s = read_mesh(valid_map);
+  const int v = s.F(0, 0), u = s.F(0, 1);
+  s.V.row(v) = (2 * s.V.row(u) - s.V.row(v)).normalized();
+  write_mesh(out, s);
+}
+
+TEST_F(Cli, AllowInvalidStartOnlyWhereTheBackEndCanTakeIt) {
+  ASSERT_EQ(run("param " + p("bumpy.off") + " -o " + p("s.obj") + " --solver none"), 0) << out_;
+  write_folded_start(p("s.obj"), p("folded.obj"));
+  ASSERT_EQ(run("check " + p("bumpy.off") + " " + p("folded.obj")), 3) << out_;  // not a valid map
+  const std::string from_folded = "param " + p("bumpy.off") + " --start " + p("folded.obj");
+  // Without the flag the folded start is refused, with it ipopt starts from it (its slacks start
+  // interior), and the end is certified.
+  EXPECT_EQ(run(from_folded + " -o " + p("f.obj") + " --solver ipopt"), 3) << out_;
+  EXPECT_FALSE(fs::exists(p("f.obj")));
+  ASSERT_EQ(run(from_folded + " -o " + p("f.obj") + " --solver ipopt --allow-invalid-start --stats " + p("f.json")), 0)
+      << out_;
+  EXPECT_NE(out_.find("not a valid map, solved from as it is: --allow-invalid-start"), std::string::npos) << out_;
+  EXPECT_EQ(run("check " + p("bumpy.off") + " " + p("f.obj")), 0) << out_;
+  {
+    std::ifstream in(p("f.json"));
+    const nlohmann::json j = nlohmann::json::parse(in);
+    EXPECT_TRUE(j["allow_invalid_start"].get<bool>());
+    EXPECT_TRUE(j["started_from_invalid"].get<bool>());
+    EXPECT_FALSE(j["init_valid"].get<bool>());
+    EXPECT_TRUE(j["valid"].get<bool>());
+    EXPECT_TRUE(j["succeeded"].get<bool>());
+    EXPECT_EQ(j["starts_tried"], nlohmann::json({"given"}));
+  }
+  // An end that is not valid is never written: no iteration from the folded start.
+  EXPECT_EQ(run(from_folded + " -o " + p("g.obj") + " --solver ipopt --allow-invalid-start --solver-option max_iter=0"), 3)
+      << out_;
+  EXPECT_NE(out_.find("no valid map"), std::string::npos) << out_;
+  EXPECT_FALSE(fs::exists(p("g.obj")));
+  // A back-end that needs a valid start refuses the flag before any work: a usage error.
+  for (const char* solver : {"newton", "ceres", "nlopt", "none"}) {
+    EXPECT_EQ(run(from_folded + " -o " + p("h.obj") + " --stats " + p("h.json") + " --allow-invalid-start --solver " +
+                  solver),
+              1)
+        << solver << ": " << out_;
+    EXPECT_NE(out_.find("--allow-invalid-start: the " + std::string(solver) + " back-end cannot start from a map that is not valid"),
+              std::string::npos)
+        << out_;
+    EXPECT_NE(out_.find("back-ends that can: ipopt"), std::string::npos) << out_;
+    EXPECT_FALSE(fs::exists(p("h.obj")));
+    EXPECT_FALSE(fs::exists(p("h.json")));
+  }
+  EXPECT_EQ(run("morph " + p("bumpy.off") + " " + p("bumpy.off") + " -o " + p("m") + " --no-render --allow-invalid-start"), 1)
+      << out_;
+  EXPECT_FALSE(fs::exists(p("m")));
+  // The capability is listed.
+  ASSERT_EQ(run("solvers"), 0);
+  EXPECT_NE(out_.find("accepts_invalid_start=1"), std::string::npos) << out_;
+  EXPECT_NE(out_.find("accepts_invalid_start=0"), std::string::npos) << out_;
+}
+
 TEST_F(Cli, OutputThatIsTheInputIsRefused) {
   const auto before = fs::file_size(p("bumpy.off"));
   EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("bumpy.off") + " --solver none"), 1) << out_;

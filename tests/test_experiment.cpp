@@ -328,6 +328,53 @@ TEST_F(Runner, RefusesBadDeclarationsWritingNothing) {
   EXPECT_FALSE(fs::exists(out));
 }
 
+// Tables 1-2's Suzanne LOD1 from the barycentric start (issue 16): a folded start, given to the
+// back-ends that can take it (allow_invalid_start), recorded and marked in the tables; --only
+// reruns chosen rows.
+TEST_F(Runner, AllowInvalidStartAndOnly) {
+  // gen:tube:4 (50 V): its barycentric map folds (min det -4e-7)
+  const char* decl = R"({"name": "folded", "meshes": ["gen:tube:4"], "inits": ["barycentric"],
+    "solvers": [{"name": "ipopt", "allow_invalid_start": true}, "newton"]})";
+  write("folded.json", decl);
+  ASSERT_EQ(run(p("folded.json") + " --list"), 0) << out_;
+  EXPECT_EQ(listed(), (std::vector<std::string>{"0 gen-tube-4__barycentric__ipopt__per-face__r0",
+                                                "1 gen-tube-4__barycentric__newton__per-face__r0"}));  // label unchanged
+  // --only: a key of the matrix, else refused before anything runs
+  EXPECT_EQ(run(p("folded.json") + " --out " + p("only") + " --only gen-tube-4__barycentric__ipopt"), 2) << out_;
+  EXPECT_NE(out_.find("no run of the matrix has this key"), std::string::npos) << out_;
+  EXPECT_FALSE(fs::exists(p("only")));
+  ASSERT_EQ(run(p("folded.json") + " --out " + p("only") + " --only gen-tube-4__barycentric__newton__per-face__r0"), 0)
+      << out_;
+  EXPECT_EQ(std::distance(fs::directory_iterator(p("only/folded")), fs::directory_iterator()), 1);
+  EXPECT_TRUE(fs::exists(p("only/folded/gen-tube-4__barycentric__newton__per-face__r0.json")));
+
+  const std::string recs = make_records("folded", decl);
+  const nlohmann::json ip = nlohmann::json::parse(read(recs + "/folded/gen-tube-4__barycentric__ipopt__per-face__r0.json"));
+  EXPECT_FALSE(ip["init_valid"].get<bool>());
+  EXPECT_TRUE(ip["allow_invalid_start"].get<bool>());
+  EXPECT_TRUE(ip["started_from_invalid"].get<bool>());
+  EXPECT_TRUE(ip["valid"].get<bool>()) << ip["solver_message"];
+  EXPECT_GT(ip["iterations"].get<int>(), 0);
+  const nlohmann::json nw = nlohmann::json::parse(read(recs + "/folded/gen-tube-4__barycentric__newton__per-face__r0.json"));
+  EXPECT_EQ(nw["status"], "invalid_start");
+  EXPECT_FALSE(nw["started_from_invalid"].get<bool>());
+  ASSERT_EQ(run("merge " + recs + "/folded --csv " + p("f.csv") + " --md " + p("f.md")), 0) << out_;
+  EXPECT_NE(read(p("f.md")).find("| converged (folded start) |"), std::string::npos) << read(p("f.md"));
+  EXPECT_NE(read(p("f.csv")).find(",started_from_invalid\n"), std::string::npos);
+
+  // Only for a back-end that can take it, and only true or false.
+  write("bad1.json", R"({"name": "b", "meshes": ["gen:tube:4"], "inits": ["barycentric"],
+    "solvers": [{"name": "newton", "allow_invalid_start": true}]})");
+  EXPECT_EQ(run(p("bad1.json") + " --check"), 2) << out_;
+  EXPECT_NE(out_.find("cannot start from a map that is not valid"), std::string::npos) << out_;
+  write("bad2.json", R"({"name": "b", "meshes": ["gen:tube:4"], "inits": ["barycentric"],
+    "solvers": [{"name": "ipopt", "allow_invalid_start": 1}]})");
+  EXPECT_EQ(run(p("bad2.json") + " --check"), 2) << out_;
+  EXPECT_NE(out_.find("field 'allow_invalid_start' of solver ipopt must be true or false, got a number"),
+            std::string::npos)
+      << out_;
+}
+
 TEST_F(Runner, HelpAndDefaultOut) {
   ASSERT_EQ(run("--help"), 0) << out_;
   EXPECT_NE(out_.find("usage: sm_experiment"), std::string::npos) << out_;

@@ -83,6 +83,11 @@ struct BackendInfo {
   bool handles_equalities = false;     ///< sphere constraints as constraints (vs. a manifold)
   bool feasible_iterates = false;      ///< every iterate is a valid map
   bool edge_constraints = false;       ///< states SphereProblem's edge rows (eq. 13); others refuse such a problem
+  /// Can start from a map that violates the orientation rows (a folded map): Ipopt's slacks start
+  /// interior whatever the rows' values. sm::run_param passes such a start only with
+  /// ParamRequest::allow_invalid_start (`--allow-invalid-start`) and refuses the request for a
+  /// back-end without it; the end is certified as always.
+  bool accepts_invalid_start = false;
 };
 
 class Backend {
