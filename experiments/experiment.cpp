@@ -861,8 +861,8 @@ const Row* median_row(std::vector<const Row*> g) {
 
 std::string flag(const Row& r) {
   if (!r.valid) return " INVALID";
-  if (r.succeeded) return r.folded_start ? " (folded start)" : "";
-  return " " + r.status + (r.folded_start ? " (folded start)" : "");
+  if (r.succeeded) return r.folded_start ? " from a folded start" : "";
+  return " " + r.status + (r.folded_start ? " from a folded start" : "");
 }
 
 int merge(int argc, char** argv) {
@@ -1035,7 +1035,8 @@ int merge(int argc, char** argv) {
     << "status other than converged/not_run is shown after the number; `valid` is the exact certificate "
        "of the returned map. Ratios are ours / paper's.";
   if (std::any_of(rows.begin(), rows.end(), [](const Row& r) { return r.folded_start; }))
-    o << " A status marked \"(folded start)\" is of a solve started from a map that is not valid (some det < 0), "
+    o << " A status marked \"(folded start)\" (\"from a folded start\" in the tables below) is of a solve started "
+         "from a map that is not valid (some det < 0), "
          "which only a back-end that accepts such a start was given (`allow_invalid_start` in the declaration, "
          "`param --allow-invalid-start`); its end is certified like any other.";
   o << "\n\n";

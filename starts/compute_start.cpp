@@ -11,7 +11,7 @@
 namespace sm {
 
 // Fraction of faces with floating-point det <= 0 above which auto does not offer a start (see
-// AutoStarts::usable).
+// AutoStarts::unusable_reason).
 constexpr double kMaxNonpositiveFraction = 1e-3;
 
 AutoStarts::AutoStarts(const TriMesh& mesh, const Points& target, const InitOptions& init, double eps_fraction)
