@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <ostream>
 
+#include "decimate.hpp"
 #include "pipeline.hpp"
 
 namespace {
@@ -86,5 +87,32 @@ std::string case_name(const ::testing::TestParamInfo<Case>& info) {
 
 INSTANTIATE_TEST_SUITE_P(Shared, SharedMeshRegression, ::testing::ValuesIn(cases()), case_name);
 GTEST_ALLOW_UNINSTANTIATED_PARAMETERIZED_TEST(SharedMeshRegression);
+
+// Issue 17: man-17495 decimated to 14000 vertices. The Laplacian does not unfold, the Tutte map is
+// valid with a smallest det of 5e-19, and newton's line search fails there at step 0; auto must go
+// on to the multilevel start (before: exit 3 with the Tutte map and the advice --eps 5.9e-16). 50
+// steps from the multilevel start keep the test short (it stops at that limit, leaving its start).
+TEST(Issue17, AutoLeavesATutteStartNewtonCannotLeave) {
+  const fs::path path = kSharedDir / "man-17495.off";
+  if (!fs::exists(path)) GTEST_SKIP() << "SKIPPED: " << path << " is absent";
+  LoadedMesh lm = load_and_check_mesh(path.string());
+  DecimateOptions o;
+  o.target_vertices = 14000;
+  lm.mesh = decimate_to_vertices(lm.mesh, o).mesh;
+  ASSERT_EQ(lm.mesh.num_vertices(), 14000);
+  ParamRequest req;  // the defaults: auto, newton
+  req.solver_options.max_iterations = 50;
+  const ParamRun run = run_param(lm.mesh, req);
+  std::cout << run.init.message << "\n";
+  ASSERT_EQ(run.left_starts.size(), 1u) << run.init.message;
+  EXPECT_EQ(run.left_starts[0].method, InitMethod::Tutte);
+  EXPECT_EQ(run.left_starts[0].solve.native_status, "newton_line_search_failed");
+  EXPECT_EQ(run.left_starts[0].solve.iterations, 0);
+  EXPECT_EQ(run.init.method, InitMethod::Multilevel);
+  EXPECT_TRUE(run.valid);
+  EXPECT_GT(run.solve.iterations, 0);
+  EXPECT_LT(run.solve.final_objective, run.solve.initial_objective);
+  EXPECT_EQ(stuck_at_start(run.solve), "");
+}
 
 }  // namespace
