@@ -23,6 +23,19 @@ struct ParamRequest {
   /// start that is not certified valid is reported as InvalidStart like a failed initial map.
   Points start;
   std::string start_source;  ///< where start came from (for messages and the stats record)
+  /// Solve from the start even when it is not a valid map (`--allow-invalid-start`): only for a
+  /// back-end whose info says accepts_invalid_start (ipopt), else the request is refused
+  /// (std::invalid_argument, before any work). The end is certified as always: an invalid end is
+  /// never a valid map.
+  bool allow_invalid_start = false;
+};
+
+/// A solve from a start that --init auto then left because the back-end could not leave it
+/// (stuck_at_start); the map itself is not kept.
+struct StartTry {
+  InitMethod method = InitMethod::Auto;
+  SolverSummary solve;
+  std::string why;  ///< stuck_at_start's reason
 };
 
 struct ParamRun {
@@ -30,6 +43,11 @@ struct ParamRun {
   Points target;                                     ///< v^0
   InitResult init;
   SolverSummary solve;
+  /// --init auto: the solves from starts that were left (the back-end could not leave them), in
+  /// order; solve is the one from init, the start that was kept.
+  std::vector<StartTry> left_starts;
+  /// The solve started from a map that is not valid (allow_invalid_start).
+  bool started_from_invalid = false;
   int constraints = 0;  ///< |C| as the paper counts it
   double eps = 0;       ///< raw det bound
   double time_init_s = 0, time_solve_s = 0, time_total_s = 0;
@@ -43,9 +61,31 @@ struct ParamRun {
   bool succeeded() const;
 };
 
-/// Runs init + solve + certificate on a checked, outward-oriented mesh. Throws
-/// std::invalid_argument for an unknown back-end or a bad back-end option.
+/// Why a solve did not leave its start: it failed (Failed, Infeasible or InvalidStart) before any
+/// valid iterate better than the start (no step taken, the start returned, or an objective not
+/// below the start's). Empty when it left it, or stopped for another reason (converged, a limit).
+std::string stuck_at_start(const SolverSummary& s);
+
+/// Runs init + solve + certificate on a checked, outward-oriented mesh. With --init auto a start
+/// the back-end cannot leave (stuck_at_start) is left for the next start in the auto order
+/// (sm::AutoStarts: laplace, tutte, multilevel), each recorded in left_starts and in the init
+/// attempts. Throws std::invalid_argument for an unknown back-end or a bad back-end option.
 ParamRun run_param(const TriMesh& mesh, const ParamRequest& request);
+/// The same with a given back-end (tests: one that cannot leave a start).
+ParamRun run_param(const TriMesh& mesh, const ParamRequest& request, Backend& backend);
+
+/// The checks run_param makes before any work: back-end options (check_backend_options) and
+/// allow_invalid_start against the back-end's capability. Throws std::invalid_argument.
+void check_param_request(Backend& backend, const ParamRequest& request);
+
+/// What to do about a map written below the requested eps (!run.meets_eps()), for the message:
+/// a smaller `--eps X` only where the mesh's face sizes explain the shortfall (its smallest face
+/// is below eps_fraction of the mean face's area, and the map's smallest det is within 1e-3 of
+/// that share); otherwise the start or the solve is the cause (a back-end that could not move from
+/// a start at rounding level: another start or back-end, never an eps at rounding level).
+/// init_requested and solver as the request named them.
+std::string below_eps_advice(const ParamRun& run, const TriMesh& mesh, double eps_fraction, InitMethod init_requested,
+                             const std::string& solver);
 
 /// The stats record of a run (see README, "Stats record").
 nlohmann::json param_stats(const LoadedMesh& input, const std::string& input_path, const ParamRequest& request,
