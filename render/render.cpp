@@ -446,9 +446,10 @@ RenderStats render_morph_frames(const MorphSurface& surface, const std::string& 
     if (streams[loc].rows() == 0) {
       const bool side_b = loc % 2 == 1;
       if (loc < 6) {
-        const float white = textured[side_b] ? 1.0f : 0.0f;
-        gl.VertexAttrib4f(loc, white ? 1.0f : options.colour[0], white ? 1.0f : options.colour[1],
-                          white ? 1.0f : options.colour[2], 1.0f);
+        if (textured[side_b])
+          gl.VertexAttrib4f(loc, 1.0f, 1.0f, 1.0f, 1.0f);
+        else
+          gl.VertexAttrib4f(loc, options.colour[0], options.colour[1], options.colour[2], 1.0f);
       } else {
         gl.VertexAttrib2f(loc, 0.0f, 0.0f);
       }
@@ -463,7 +464,7 @@ RenderStats render_morph_frames(const MorphSurface& surface, const std::string& 
   GLuint tex[2] = {};
   glGenTextures(2, tex);
   // Bilinear from the nearest mip level (trilinear cost ~15% more per frame on llvmpipe in
-  // bench_render --textured), repeating outside [0, 1] as OBJ's default.
+  // bench_render --textured, measured at load 7), repeating outside [0, 1] as OBJ's default.
   for (int side = 0; side < 2; ++side) {
     const std::shared_ptr<const Image>& img = side ? surface.texture_b : surface.texture_a;
     if (!textured[side]) continue;

@@ -6,7 +6,6 @@
 // the frames (t = 0 and t = 1 match renders of A and of B with their own looks) and morph.glb's
 // COLOR_0 with its morph target.
 #include <gtest/gtest.h>
-#include <png.h>
 #include <unistd.h>
 #include <Eigen/Geometry>
 #include <tiny_gltf.h>
@@ -24,6 +23,7 @@
 #include "errors.hpp"
 #include "mesh_io.hpp"
 #include "overlay.hpp"
+#include "png_image.hpp"
 #include "render.hpp"
 #include "shapes.hpp"
 #include "topology.hpp"
@@ -296,19 +296,6 @@ TEST_F(Attributes, AttributesLinearInPositionAreCarriedExactlyAcrossSeams) {
     }
 }
 
-// RGB pixels of a PNG file.
-std::vector<unsigned char> read_png(const std::string& path, int& w, int& h) {
-  png_image img;
-  std::memset(&img, 0, sizeof img);
-  img.version = PNG_IMAGE_VERSION;
-  EXPECT_TRUE(png_image_begin_read_from_file(&img, path.c_str())) << path;
-  img.format = PNG_FORMAT_RGB;
-  std::vector<unsigned char> px(PNG_IMAGE_SIZE(img));
-  EXPECT_TRUE(png_image_finish_read(&img, nullptr, px.data(), 0, nullptr)) << path;
-  w = static_cast<int>(img.width), h = static_cast<int>(img.height);
-  return px;
-}
-
 double mean_abs_difference(const std::vector<unsigned char>& x, const std::vector<unsigned char>& y) {
   double s = 0;
   for (size_t i = 0; i < x.size(); ++i) s += std::abs(int(x[i]) - int(y[i]));
@@ -361,11 +348,11 @@ TEST_F(Attributes, FramesAndGlbShowEachShapeWithItsOwnLook) {
     render_morph_frames(look, d, opt);
     return d;
   };
-  int w = 0, h = 0;
-  const auto m0 = read_png(p("merged/frame_0000.png"), w, h), m1 = read_png(p("merged/frame_0001.png"), w, h);
-  const auto r0 = read_png(reference(false) + "/frame_0000.png", w, h), r1 = read_png(reference(true) + "/frame_0000.png", w, h);
+  auto pixels = [](const std::string& path) { return sm::testing::read_png(path).rgb; };
+  const auto m0 = pixels(p("merged/frame_0000.png")), m1 = pixels(p("merged/frame_0001.png"));
+  const auto r0 = pixels(reference(false) + "/frame_0000.png"), r1 = pixels(reference(true) + "/frame_0000.png");
   render_morph_frames(o.on_a.F, o.on_a.V, o.on_b.V, p("plain"), opt);
-  const auto plain0 = read_png(p("plain/frame_0000.png"), w, h);
+  const auto plain0 = pixels(p("plain/frame_0000.png"));
   EXPECT_LT(mean_abs_difference(m0, r0), 0.5);  // same picture up to the merged faces' rasterization
   EXPECT_LT(mean_abs_difference(m1, r1), 0.5);
   EXPECT_GT(mean_abs_difference(m0, plain0), 10.0);  // and the texture is what makes it
