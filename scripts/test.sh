@@ -29,7 +29,10 @@ ctest --test-dir build -L regression -j "$JOBS" --output-on-failure --timeout 90
 
 if [ "${SM_SKIP_SANITIZE:-0}" != "1" ]; then
   echo "== unit tests under ASan + UBSan"
+  # -O1 -g1 (line tables for the reports' stack traces): AddressSanitizer's recommended level; it
+  # halves the compile time of -O2 -g (test_overlay_cgal.cpp: 47 s of CPU against 88 s).
   cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSPHEREMORPH_SANITIZE=ON \
+        -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
         -DSPHEREMORPH_BUILD_BENCHMARKS=OFF >/dev/null
   cmake --build build-asan -j "$JOBS"
   ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
