@@ -34,7 +34,9 @@
 // write distinct files and merging is a union of folders. --shard I/N (0 <= I < N) runs the runs
 // whose matrix index is I modulo N. --only KEY (repeatable) runs only the runs of those keys (each
 // must be a run key of the matrix, as --list prints them): rerunning chosen rows of a table.
-// --list prints the shard's run keys and runs nothing.
+// --list prints the shard's run keys and runs nothing; --list-json loads the meshes and prints the
+// shard's runs with their sizes as one JSON object (the Snakemake workflow, experiments/workflow/,
+// schedules from it).
 // --skip-existing leaves runs whose record file already exists and is a record of the run
 // (resuming an interrupted batch); a file that is not (cut short, not JSON) is run again.
 // --check checks the declaration (below) and its meshes, and runs nothing.
@@ -117,6 +119,8 @@ const char* kUsage =
     "  --time-limit S   per-run solver limit in seconds, in [0, 1e9] (overrides the declaration's time_limit_s)\n"
     "  --skip-existing  leave runs whose record file exists and is a record of the run\n"
     "  --list           print the shard's run keys; run nothing\n"
+    "  --list-json      load and check every mesh, then print the shard's runs as JSON (key, mesh, |V|, |F|,\n"
+    "                   solver, init, constraints, repeat; for experiments/workflow/); run nothing\n"
     "  --check          check the declaration and load every mesh; run nothing\n"
     "  merge: union of the records under DIR..., one CSV row per run, Markdown tables;\n"
     "         --fit scaling exponents against |V|; --plot time vs |V| per solver (gnuplot PNG, with\n"
@@ -582,7 +586,7 @@ int run_declaration(int argc, char** argv) {
   std::string file, out = std::string(SM_SOURCE_DIR) + "/results/experiments";
   int shard_i = 0, shard_n = 1;
   double time_limit = -1;
-  bool skip_existing = false, list = false, check = false;
+  bool skip_existing = false, list = false, list_json = false, check = false;
   std::vector<std::string> only;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
@@ -621,6 +625,8 @@ int run_declaration(int argc, char** argv) {
       skip_existing = true;
     } else if (arg == "--list") {
       list = true;
+    } else if (arg == "--list-json") {
+      list_json = true;
     } else if (arg == "--check") {
       check = true;
     } else if (arg.size() > 1 && arg[0] == '-') {
@@ -671,6 +677,24 @@ int run_declaration(int argc, char** argv) {
   }
   if (check) {
     std::cout << file << ": " << mine.size() << " run(s), every mesh loaded and checked\n";
+    return 0;
+  }
+  if (list_json) {  // what a workflow engine needs to schedule the runs (experiments/workflow/)
+    json runs = json::array();
+    for (const RunSpec& rs : mine) {
+      const TriMesh& mesh = meshes.at(rs.mesh).lm.mesh;
+      runs.push_back({{"index", rs.index},
+                      {"key", rs.key},
+                      {"mesh", d.meshes[rs.mesh].spec()},
+                      {"vertices", mesh.num_vertices()},
+                      {"faces", mesh.num_faces()},
+                      {"solver", d.solvers[rs.solver].label},
+                      {"init", to_string(rs.init)},
+                      {"constraints", to_string(rs.constraints)},
+                      {"repeat", rs.repeat}});
+    }
+    std::cout << json{{"name", d.name}, {"declaration", file}, {"time_limit_s", d.time_limit_s}, {"runs", runs}}.dump(1)
+              << "\n";
     return 0;
   }
   const double limit = time_limit >= 0 ? time_limit : d.time_limit_s;

@@ -14,6 +14,7 @@ PACKAGES=(
   imagemagick  # morph.gif from the rendered frames (render/gif.cpp runs `convert`)
   python3      # tests/validate_morph_glb.sh generates its textured input
   chromium     # the viewer's browser test (tests/test_viewer.cpp) runs it headless
+  snakemake slurm-wlm munge  # the experiment workflow (experiments/workflow/) and its one-host Slurm test
 )
 
 missing=()

@@ -2,8 +2,9 @@
 # Sets up a fresh Debian 12 machine, builds, and passes the tests: the unit tests, the viewer in
 # headless Chromium (label browser; skipped, loudly, where Chromium or the viewer's npm packages are
 # missing, and failed then under CI=true), the regression test over ../shared/data/meshes (skipped,
-# loudly, when that folder is absent), and the unit tests once more under AddressSanitizer +
-# UndefinedBehaviorSanitizer.
+# loudly, when that folder is absent), the experiment workflow on Snakemake and a one-host Slurm
+# cluster (label cluster; skipped, loudly, where Slurm cannot start), and the unit tests once more
+# under AddressSanitizer + UndefinedBehaviorSanitizer.
 #   SM_SKIP_SANITIZE=1  skip the sanitizer build    SM_JOBS=N  parallel build/test jobs
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -22,6 +23,12 @@ echo "== browser tests (the viewer page in headless Chromium)"
 ctest --test-dir build -L browser -j 1 --output-on-failure --timeout 600
 if grep -q "BROWSER TEST SKIPPED" build/Testing/Temporary/LastTest.log 2>/dev/null; then
   echo "== browser tests SKIPPED: $(grep -m1 -o 'BROWSER TEST SKIPPED.*' build/Testing/Temporary/LastTest.log)"
+fi
+
+echo "== cluster test (the experiment workflow on Snakemake, locally and on a one-host Slurm)"
+ctest --test-dir build -L cluster -j 1 --output-on-failure --timeout 900
+if grep -q "CLUSTER TEST SKIPPED" build/Testing/Temporary/LastTest.log 2>/dev/null; then
+  echo "== cluster test SKIPPED: $(grep -m1 -o 'CLUSTER TEST SKIPPED.*' build/Testing/Temporary/LastTest.log)"
 fi
 
 echo "== regression tests (shared meshes)"

@@ -107,3 +107,12 @@ endif()
 add_test(NAME gltf_validator COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/validate_morph_glb.sh $<TARGET_FILE:spheremorph>
          ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/gltf_validator_work)
 set_tests_properties(gltf_validator PROPERTIES LABELS browser SKIP_RETURN_CODE 77 TIMEOUT 300)
+
+# The experiment matrix on Snakemake, locally and through a one-host Slurm cluster started by the
+# test (label "cluster", run by scripts/test.sh): a job killed mid-run is rerun, not merged
+# half-written; the records equal the local run's. Skipped (77, loudly) where Slurm cannot start.
+if(SPHEREMORPH_BUILD_BENCHMARKS)
+  add_test(NAME workflow_slurm COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_workflow.sh ${CMAKE_SOURCE_DIR}
+           ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/workflow_work)
+  set_tests_properties(workflow_slurm PROPERTIES LABELS cluster SKIP_RETURN_CODE 77 TIMEOUT 900)
+endif()

@@ -185,6 +185,30 @@ TEST_F(Runner, ShardsPartitionTheMatrix) {
   EXPECT_EQ(run(p("tiny.json") + " --list --shard x"), 1);
 }
 
+TEST_F(Runner, ListJsonGivesTheRunsWithTheirMeshSizes) {  // what experiments/workflow/ schedules from
+  write("tiny.json", kTiny);
+  ASSERT_EQ(run(p("tiny.json") + " --list"), 0) << out_;
+  const std::vector<std::string> keys = listed();
+  ASSERT_EQ(run(p("tiny.json") + " --list-json --shard 1/2"), 0) << out_;
+  const nlohmann::json j = nlohmann::json::parse(out_);
+  EXPECT_EQ(j.at("name"), "tiny");
+  EXPECT_EQ(j.at("time_limit_s"), 20);
+  ASSERT_EQ(j.at("runs").size(), keys.size() / 2);
+  for (const auto& r : j.at("runs")) {
+    const int index = r.at("index");
+    EXPECT_EQ(index % 2, 1);
+    EXPECT_EQ(std::to_string(index) + " " + r.at("key").get<std::string>(), keys.at(index));
+    const std::string mesh = r.at("mesh");
+    EXPECT_EQ(r.at("vertices"), mesh == "gen:icosphere:1" ? 42 : 162) << mesh;
+    EXPECT_EQ(r.at("faces"), 2 * r.at("vertices").get<int>() - 4);
+    for (const char* k : {"solver", "init", "constraints", "repeat"}) EXPECT_TRUE(r.contains(k)) << k;
+  }
+  EXPECT_TRUE(named("records").empty());  // nothing run, nothing written
+  write("bad.json", R"({"name": "bad", "meshes": ["no-such-mesh.off"], "inits": ["laplace"], "solvers": ["none"],
+    "data_dir": ")" + dir_.string() + R"("})");
+  EXPECT_EQ(run(p("bad.json") + " --list-json"), 2) << out_;
+}
+
 TEST_F(Runner, RunsShardsAndMergesTheUnion) {
   write("tiny.json", kTiny);
   const std::string out = p("records");
