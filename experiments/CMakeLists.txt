@@ -18,7 +18,7 @@ add_executable(bench_newton bench_newton.cpp)
 target_link_libraries(bench_newton PRIVATE sm_pipeline sm_experiment_common sm_revision)
 
 # The experiments runner: declared matrices (experiments/tables/*.json) of meshes x inits x back-ends.
-add_executable(sm_experiment experiment.cpp feature_pairs.cpp)
+add_executable(sm_experiment experiment.cpp declaration.cpp runner.cpp merge.cpp feature_pairs.cpp)
 target_link_libraries(sm_experiment PRIVATE sm_pipeline sm_feature_stage sm_experiment_common CLI11::CLI11)
 target_compile_definitions(sm_experiment PRIVATE SM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
