@@ -55,18 +55,6 @@ namespace {
 using namespace sm;
 using Clock = std::chrono::steady_clock;
 
-// Peak resident set (kB) since the last reset_peak_rss(), from /proc/self/status.
-long peak_rss_kb() {
-  std::ifstream in("/proc/self/status");
-  std::string line;
-  while (std::getline(in, line))
-    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
-  return -1;
-}
-void reset_peak_rss() {
-  std::ofstream out("/proc/self/clear_refs");
-  if (out) out << "5";
-}
 
 std::vector<std::string> split(const std::string& s, char c) {
   std::vector<std::string> out;
@@ -216,7 +204,7 @@ int main(int argc, char** argv) {
         const auto ts = Clock::now();
         SolverSummary s = backend->solve(problem, start.X, so);
         const double t = seconds_since(ts);
-        const long rss = peak_rss_kb();
+        const long rss = peak_rss_kib();
         const std::string load_after = load_average();
         nlohmann::json j;
         j["mesh"] = name;

@@ -219,11 +219,13 @@ Declaration read_declaration(const std::string& path) {
       if (m.is_string()) {
         md.file = m.get<std::string>();
       } else if (m.is_object()) {
-        check_fields(m, {"file", "target_vertices", "name", "paper"}, "a mesh", path);
+        check_fields(m, {"file", "target_vertices", "loop", "name", "paper"}, "a mesh", path);
         if (!m.contains("file")) throw fail("a mesh object needs 'file'");
         md.file = string_field(m, "file", "", " of a mesh", path);
         const std::string of = " of mesh " + md.file;
         md.target_vertices = integer_field(m, "target_vertices", 0, 4, of, path);
+        md.loop = integer_field(m, "loop", 0, 0, of, path);
+        if (md.loop > 4) throw field_error(path, "loop", of, "an integer in [0, 4], got " + std::to_string(md.loop));
         md.model = string_field(m, "name", "", of, path);
         if (m.contains("paper")) {
           md.paper = m.at("paper");
@@ -234,9 +236,10 @@ Declaration read_declaration(const std::string& path) {
       }
       if (md.file.empty()) throw fail("empty mesh name");
       const std::string stem = md.generated() ? md.file : fs::path(md.file).stem().string();
+      const std::string loop = md.loop > 0 ? "-loop" + std::to_string(md.loop) : "";
       if (md.model.empty())
-        md.model = md.target_vertices > 0 ? stem + "@" + std::to_string(md.target_vertices) : stem;
-      md.key = safe_key(md.target_vertices > 0 ? stem + "-lod" + std::to_string(md.target_vertices) : stem);
+        md.model = (md.target_vertices > 0 ? stem + "@" + std::to_string(md.target_vertices) : stem) + loop;
+      md.key = safe_key((md.target_vertices > 0 ? stem + "-lod" + std::to_string(md.target_vertices) : stem) + loop);
       if (!keys.insert(md.key).second) throw fail("mesh " + md.spec() + " is declared twice");
       d.meshes.push_back(md);
     }
@@ -410,6 +413,17 @@ PreparedMesh prepare_mesh(const Declaration& d, const MeshDecl& md) {
               {"genus", r.topology.genus},   {"collapses", r.collapses},
               {"guard_relaxations", r.guard_relaxations},
               {"method", "OpenMesh DecimaterT: ModQuadricT + ModNormalFlippingT + ModAspectRatioT"}};
+  }
+  if (md.loop > 0) {
+    const int from_v = pm.lm.mesh.num_vertices();
+    try {
+      pm.lm.mesh = loop_subdivide(pm.lm.mesh, md.loop);
+    } catch (const InputError& e) {
+      throw DeclarationError(d.path + ": mesh " + md.spec() + ": " + e.what());
+    }
+    check_mesh_or_throw(pm.lm.mesh, md.spec(), &pm.lm.topology, &pm.lm.reoriented_faces);
+    pm.loop = {{"levels", md.loop}, {"source_vertices", from_v}, {"vertices", pm.lm.mesh.num_vertices()},
+               {"faces", pm.lm.mesh.num_faces()}, {"method", "Loop subdivision (sm::loop_subdivide)"}};
   }
   pm.time_load_s = seconds_since(t0);
   return pm;

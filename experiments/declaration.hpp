@@ -13,7 +13,9 @@
 //   meshes       each either a string (a file in data_dir, or gen:icosphere:L / gen:bumpy:L) or an
 //                object {"file": F, "target_vertices": N, "name": MODEL, "paper": {INIT: {"iterations": I,
 //                "time_s": T, "V": .., "F": .., "C": ..}}}: with target_vertices the mesh is decimated
-//                (sm::decimate_to_vertices, OpenMesh's Decimater) to a level of detail of that size
+//                (sm::decimate_to_vertices, OpenMesh's Decimater) to a level of detail of that size;
+//                with "loop": K (0..4) it is then Loop-subdivided K times (sm::loop_subdivide, about
+//                4^K x the vertices, the same shape): a scaling series of one shape
 //   inits        laplace | barycentric | tutte | auto
 //   solvers      each a back-end name (see `spheremorph solvers`) or {"name": B, "label": L,
 //                "options": {KEY: VALUE}, "allow_invalid_start": true} (back-end options, e.g.
@@ -58,11 +60,15 @@ struct MissingData : std::runtime_error {
 struct MeshDecl {
   std::string file;         ///< as declared: a file name in data_dir or gen:KIND:L
   int target_vertices = 0;  ///< > 0: decimate to this |V|
+  int loop = 0;             ///< > 0: then Loop-subdivide this many times (about 4^loop x |V|)
   std::string model;        ///< display name
   std::string key;          ///< file-name-safe id
   json paper = json::object();
   bool generated() const { return is_generated_spec(file); }
-  std::string spec() const { return target_vertices > 0 ? file + "@" + std::to_string(target_vertices) : file; }
+  std::string spec() const {
+    return file + (target_vertices > 0 ? "@" + std::to_string(target_vertices) : "") +
+           (loop > 0 ? "/loop" + std::to_string(loop) : "");
+  }
 };
 
 struct SolverDecl {
@@ -95,7 +101,8 @@ struct RunSpec {
 struct PreparedMesh {
   LoadedMesh lm;
   double time_load_s = 0;
-  json lod;  ///< level-of-detail record (null when not decimated)
+  json lod;   ///< level-of-detail record (null when not decimated)
+  json loop;  ///< Loop subdivision record (null when not subdivided)
 };
 
 /// Options that cannot work together: the program prints the message and its usage (exit 1).

@@ -19,6 +19,19 @@ std::string load_average() {
   return a + " " + b + " " + c;
 }
 
+long peak_rss_kib() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
+}
+
+void reset_peak_rss() {
+  std::ofstream out("/proc/self/clear_refs");
+  if (out) out << "5";
+}
+
 bool is_generated_spec(const std::string& spec) { return spec.rfind("gen:", 0) == 0; }
 
 double parse_number_arg(const std::string& flag, const std::string& value, double lo, double hi) {

@@ -32,6 +32,12 @@ LoadedMesh load_mesh_spec(const std::string& spec);
 /// work on the machine inflates times, so every timed record carries it.
 std::string load_average();
 
+/// The process's peak resident set size in KiB (VmHWM of /proc/self/status) since the last
+/// reset_peak_rss(), or -1 where there is none.
+long peak_rss_kib();
+/// Resets the peak to the current resident size where the kernel allows (/proc/self/clear_refs).
+void reset_peak_rss();
+
 /// Least squares y = intercept + slope x (on log-log data: the exponent of a power law).
 struct LineFit {
   double slope = NAN, intercept = NAN, r2 = NAN;  ///< NaN when !ok

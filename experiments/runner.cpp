@@ -104,6 +104,7 @@ int run_matrix(const std::string& file, const RunOptions& options) {
     const ParamRequest req = make_request(d, rs, limit);
     const std::string load_before = load_average();
     ParamRun run;
+    reset_peak_rss();
     try {
       run = run_param(pm.lm.mesh, req);
     } catch (const std::exception& e) {  // options were probed; anything here is unexpected
@@ -126,6 +127,9 @@ int run_matrix(const std::string& file, const RunOptions& options) {
     rec["repeats"] = d.repeats;
     rec["time_limit_s"] = limit;
     rec["lod"] = pm.lod;
+    rec["loop"] = pm.loop;
+    const long rss = peak_rss_kib();  // of the start, the solve and the certificate (the mesh was loaded before)
+    rec["peak_rss_mib"] = rss > 0 ? rss / 1024.0 : -1.0;
     const std::string init_name = to_string(rs.init);
     rec["paper"] = md.paper.contains(init_name) ? md.paper.at(init_name) : json(nullptr);
     rec["env"] = env;

@@ -4,7 +4,8 @@
 //
 // Every run is sm::run_param on the mesh; its record is sm::param_stats without the trace, plus
 // the experiment, run key and index, model name, level of detail, the paper's numbers for the
-// row, the load average before and after the run and the shard. The record's file name is the
+// row, the load average before and after the run, the run's peak resident memory (peak_rss_mib:
+// VmHWM, reset before the run where the kernel allows) and the shard. The record's file name is the
 // run key (mesh, init, solver label, constraint mode, repeat), so sharded or repeated batches
 // write distinct files and merging is a union of folders. --shard I/N (0 <= I < N) runs the runs
 // whose matrix index is I modulo N. --only KEY (repeatable) runs only the runs of those keys (each

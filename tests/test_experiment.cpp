@@ -209,6 +209,25 @@ TEST_F(Runner, ListJsonGivesTheRunsWithTheirMeshSizes) {  // what experiments/wo
   EXPECT_EQ(run(p("bad.json") + " --list-json"), 2) << out_;
 }
 
+TEST_F(Runner, LoopSubdividedMeshesAndPeakMemoryInTheRecords) {  // what bench_newton's --loop gave
+  const std::string recs = make_records("loop", R"({"name": "loop", "meshes": [{"file": "gen:bumpy:1", "loop": 2},
+    {"file": "gen:bumpy:2", "target_vertices": 100, "loop": 1}], "inits": ["laplace"], "solvers": ["newton"]})");
+  const nlohmann::json a = nlohmann::json::parse(read(recs + "/loop/gen-bumpy-1-loop2__laplace__newton__per-face__r0.json"));
+  EXPECT_EQ(a.at("vertices"), (42 - 2) * 16 + 2);  // each Loop step: |V| -> |V| + |E| = 4 |V| - 6
+  EXPECT_EQ(a.at("loop").at("levels"), 2);
+  EXPECT_EQ(a.at("loop").at("source_vertices"), 42);
+  EXPECT_EQ(a.at("model"), "gen:bumpy:1-loop2");
+  EXPECT_TRUE(a.at("valid").get<bool>());
+  EXPECT_GT(a.at("peak_rss_mib").get<double>(), 1.0);
+  const nlohmann::json b = nlohmann::json::parse(read(recs + "/loop/gen-bumpy-2-lod100-loop1__laplace__newton__per-face__r0.json"));
+  EXPECT_EQ(b.at("lod").at("vertices"), 100);
+  EXPECT_EQ(b.at("vertices"), 4 * 100 - 6);
+  write("loop5.json", R"({"name": "x", "meshes": [{"file": "gen:bumpy:1", "loop": 5}], "inits": ["laplace"],
+    "solvers": ["none"]})");
+  EXPECT_EQ(run(p("loop5.json") + " --check"), 2) << out_;
+  EXPECT_NE(out_.find("field 'loop' of mesh gen:bumpy:1 must be an integer in [0, 4], got 5"), std::string::npos) << out_;
+}
+
 TEST_F(Runner, RunsShardsAndMergesTheUnion) {
   write("tiny.json", kTiny);
   const std::string out = p("records");
