@@ -8,7 +8,7 @@ target_link_libraries(bench_kernels PRIVATE sm_param sm_starts benchmark::benchm
 # Shared by the experiment programs: generated meshes by spec, the scaling fit.
 add_library(sm_experiment_common experiment_common.cpp)
 target_include_directories(sm_experiment_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(sm_experiment_common PUBLIC sm_mesh sm_solver_api)
+target_link_libraries(sm_experiment_common PUBLIC sm_mesh sm_solver_api CLI11::CLI11)
 
 add_executable(sm_time_param time_param.cpp)
 target_link_libraries(sm_time_param PRIVATE sm_pipeline sm_experiment_common)

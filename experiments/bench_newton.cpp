@@ -39,6 +39,7 @@
 #include "decimate.hpp"
 #include "errors.hpp"
 #include "experiment_common.hpp"
+#include "program_args.hpp"
 #include "init_maps.hpp"
 #include "mesh.hpp"
 #include "multilevel.hpp"
@@ -87,31 +88,35 @@ int main(int argc, char** argv) {
   int repeats = 1, lod = 0, loop = 0;
   bool local_unfold = false;
   std::vector<std::pair<std::string, std::string>> nopt, iopt;
+  const ProgramUsage program{"bench_newton", kUsage};
+  CLI::App app{"bench_newton"};
+  use_own_usage(app);
+  std::string solvers_arg, time_limit_arg, ipopt_time_limit_arg, repeats_arg, lod_arg, loop_arg;
+  std::vector<std::string> nopt_args, iopt_args;
+  app.add_option("--solvers", solvers_arg);
+  app.add_option("--init", init);
+  app.add_flag("--local-unfold", local_unfold);
+  app.add_option("--time-limit", time_limit_arg);
+  app.add_option("--ipopt-time-limit", ipopt_time_limit_arg);
+  app.add_option("--opt", nopt_args)->allow_extra_args(false);  // one KEY=VALUE per --opt
+  app.add_option("--ipopt-opt", iopt_args)->allow_extra_args(false);
+  app.add_option("--repeats", repeats_arg);
+  app.add_option("--lod", lod_arg);
+  app.add_option("--loop", loop_arg);
+  app.add_option("--out", out);
+  app.add_option("meshes", meshes);
+  if (const int rc = parse_arguments(app, argc, argv, program); rc >= 0) return rc;
   try {
-    for (int i = 1; i < argc; ++i) {
-      const std::string a = argv[i];
-      auto val = [&]() -> std::string {
-        if (i + 1 >= argc) throw std::invalid_argument(a + " expects a value");
-        return argv[++i];
-      };
-      if (a == "-h" || a == "--help") {
-        std::cout << kUsage;
-        return 0;
-      }
-      if (a == "--solvers") solvers = split(val(), ',');
-      else if (a == "--init") init = val();
-      else if (a == "--local-unfold") local_unfold = true;
-      else if (a == "--time-limit") time_limit = parse_number_arg(a, val(), 0, 1e9);
-      else if (a == "--ipopt-time-limit") ipopt_time_limit = parse_number_arg(a, val(), 0, 1e9);
-      else if (a == "--opt") nopt.push_back(key_value(val()));
-      else if (a == "--ipopt-opt") iopt.push_back(key_value(val()));
-      else if (a == "--repeats") repeats = static_cast<int>(parse_integer_arg(a, val(), 1, 1000000));
-      else if (a == "--lod") lod = static_cast<int>(parse_integer_arg(a, val(), 4, 100000000));
-      else if (a == "--loop") loop = static_cast<int>(parse_integer_arg(a, val(), 0, 4));
-      else if (a == "--out") out = val();
-      else if (a.size() > 1 && a[0] == '-') throw std::invalid_argument("unknown option " + a);
-      else meshes.push_back(a);
-    }
+    // the numbers by experiment_common's strict parsers (plain decimals in range)
+    if (!solvers_arg.empty()) solvers = split(solvers_arg, ',');
+    if (!time_limit_arg.empty()) time_limit = parse_number_arg("--time-limit", time_limit_arg, 0, 1e9);
+    if (!ipopt_time_limit_arg.empty())
+      ipopt_time_limit = parse_number_arg("--ipopt-time-limit", ipopt_time_limit_arg, 0, 1e9);
+    if (!repeats_arg.empty()) repeats = static_cast<int>(parse_integer_arg("--repeats", repeats_arg, 1, 1000000));
+    if (!lod_arg.empty()) lod = static_cast<int>(parse_integer_arg("--lod", lod_arg, 4, 100000000));
+    if (!loop_arg.empty()) loop = static_cast<int>(parse_integer_arg("--loop", loop_arg, 0, 4));
+    for (const std::string& kv : nopt_args) nopt.push_back(key_value(kv));
+    for (const std::string& kv : iopt_args) iopt.push_back(key_value(kv));
     if (meshes.empty()) throw std::invalid_argument("no mesh given");
     if (solvers.empty()) throw std::invalid_argument("--solvers names no back-end");
     parse_init_method(init);  // throws for an unknown one

@@ -12,7 +12,6 @@
 //
 // Exit codes: 0 done; 1 usage error; 2 bad declaration or records; 3 the data folder is missing;
 // 4 an output cannot be written.
-#include <CLI/CLI.hpp>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -21,6 +20,7 @@
 #include "experiment_common.hpp"
 #include "feature_pairs.hpp"
 #include "merge.hpp"
+#include "program_args.hpp"
 #include "runner.hpp"
 
 #ifndef SM_SOURCE_DIR
@@ -52,33 +52,13 @@ const char* kUsage =
     "         --fit scaling exponents against |V|; --plot time vs |V| per solver (gnuplot PNG, with\n"
     "         OUT.png.dat and OUT.png.gp beside it); --constraints keeps the records of that mode\n";
 
-int usage_error(const std::string& msg) {
-  std::cerr << "sm_experiment: " << msg << "\n" << kUsage;
-  return 1;
-}
+const sm::ProgramUsage kProgram{"sm_experiment", kUsage};
 
-/// CLI11 with the program's own usage text for --help and for every refusal.
-void setup(CLI::App& app) {
-  app.set_help_flag();
-  app.add_flag_callback("-h,--help", [] { throw CLI::CallForHelp(); });
-  app.allow_extras(false);
-}
-
-int parse(CLI::App& app, int argc, char** argv) {
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp&) {
-    std::cout << kUsage;
-    return 0;
-  } catch (const CLI::ParseError& e) {
-    return usage_error(e.what());
-  }
-  return -1;
-}
+int usage_error(const std::string& msg) { return kProgram.error(msg); }
 
 int run_command(int argc, char** argv) {
   CLI::App app{"sm_experiment"};
-  setup(app);
+  sm::use_own_usage(app);
   RunOptions o;
   o.out = std::string(SM_SOURCE_DIR) + "/results/experiments";
   std::string file, shard, time_limit;
@@ -92,7 +72,7 @@ int run_command(int argc, char** argv) {
   auto* l = app.add_flag("--list", list);
   auto* lj = app.add_flag("--list-json", list_json)->excludes(l);
   app.add_flag("--check", check)->excludes(l)->excludes(lj);
-  if (const int rc = parse(app, argc, argv); rc >= 0) return rc;
+  if (const int rc = sm::parse_arguments(app, argc, argv, kProgram); rc >= 0) return rc;
   if (file.empty()) return usage_error("no declaration FILE.json given");
   if (!shard.empty()) {
     const auto slash = shard.find('/');
@@ -123,7 +103,7 @@ int run_command(int argc, char** argv) {
 
 int merge_command(int argc, char** argv) {
   CLI::App app{"sm_experiment merge"};
-  setup(app);
+  sm::use_own_usage(app);
   MergeOptions o;
   app.add_option("dirs", o.dirs);
   app.add_option("--csv", o.csv);
@@ -132,7 +112,7 @@ int merge_command(int argc, char** argv) {
   app.add_option("--title", o.title);
   app.add_option("--constraints", o.constraints);
   app.add_flag("--fit", o.fit);
-  if (const int rc = parse(app, argc, argv); rc >= 0) return rc;
+  if (const int rc = sm::parse_arguments(app, argc, argv, kProgram); rc >= 0) return rc;
   if (o.dirs.empty()) return usage_error("merge needs at least one DIR");
   if (o.csv.empty() && o.md.empty() && o.plot.empty()) return usage_error("merge needs --csv, --md or --plot");
   if (!o.constraints.empty()) {

@@ -41,6 +41,7 @@
 
 #include "errors.hpp"
 #include "experiment_common.hpp"
+#include "program_args.hpp"
 #include "pipeline.hpp"
 #include "shapes.hpp"
 #include "timing.hpp"
@@ -76,10 +77,9 @@ struct Args {
   std::vector<std::string> meshes;
 };
 
-[[noreturn]] void usage_error(const std::string& msg) {
-  std::cerr << "sm_time_param: " << msg << "\n" << kUsage;
-  std::exit(1);
-}
+const ProgramUsage kProgram{"sm_time_param", kUsage};
+
+[[noreturn]] void usage_error(const std::string& msg) { std::exit(kProgram.error(msg)); }
 
 // A number or integer argument (experiment_common's strict parsers), or a usage error.
 double number_arg(const std::string& opt, const std::string& s, double lo, double hi) {
@@ -99,39 +99,25 @@ long integer_arg(const std::string& opt, const std::string& s, long lo, long hi)
 
 Args parse_args(int argc, char** argv) {
   Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) usage_error(arg + " expects a value");
-      return argv[++i];
-    };
-    if (arg == "-h" || arg == "--help") {
-      std::cout << kUsage;
-      std::exit(0);
-    } else if (arg == "--solver") {
-      a.solver = value();
-    } else if (arg == "--init") {
-      a.init = value();
-    } else if (arg == "--repeats") {
-      a.repeats = static_cast<int>(integer_arg(arg, value(), 1, 1000000));
-    } else if (arg == "--max-iter") {
-      a.max_iter = static_cast<int>(integer_arg(arg, value(), 1, std::numeric_limits<int>::max()));
-    } else if (arg == "--time-limit") {
-      a.time_limit = number_arg(arg, value(), 0, 1e9);
-    } else if (arg == "--out") {
-      a.out = value();
-    } else if (arg == "--fit") {
-      a.fit = true;
-    } else if (arg == "--append") {
-      a.append = true;
-    } else if (arg == "--report") {
-      a.report = value();
-    } else if (arg.size() > 1 && arg[0] == '-') {
-      usage_error("unknown option " + arg);
-    } else {
-      a.meshes.push_back(arg);
-    }
-  }
+  std::string repeats, max_iter, time_limit;
+  CLI::App app{"sm_time_param"};
+  use_own_usage(app);
+  app.add_option("--solver", a.solver);
+  app.add_option("--init", a.init);
+  app.add_option("--repeats", repeats);
+  app.add_option("--max-iter", max_iter);
+  app.add_option("--time-limit", time_limit);
+  app.add_option("--out", a.out);
+  app.add_option("--report", a.report);
+  app.add_flag("--fit", a.fit);
+  app.add_flag("--append", a.append);
+  app.add_option("meshes", a.meshes);
+  if (const int rc = parse_arguments(app, argc, argv, kProgram); rc >= 0) std::exit(rc);
+  // the numbers by experiment_common's strict parsers (plain decimals in range, the same messages)
+  if (!repeats.empty()) a.repeats = static_cast<int>(integer_arg("--repeats", repeats, 1, 1000000));
+  if (!max_iter.empty())
+    a.max_iter = static_cast<int>(integer_arg("--max-iter", max_iter, 1, std::numeric_limits<int>::max()));
+  if (!time_limit.empty()) a.time_limit = number_arg("--time-limit", time_limit, 0, 1e9);
   return a;
 }
 
