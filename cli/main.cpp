@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <sstream>
 
 #include "errors.hpp"
 #include "morph.hpp"
@@ -244,10 +245,8 @@ int cmd_param(const ParamArgs& a) {
               << " |C|=" << run.constraints << "  init " << to_string(run.init.method) << " ("
               << run.init.iterations << " it, " << run.init.time_s << " s"
               << (run.started_from_invalid ? "; not a valid map, solved from as it is: --allow-invalid-start" : "")
-              << ")  solver " << s.backend << ": "
-              << to_string(s.status) << " (" << s.native_status << "), " << s.iterations << " it, "
-              << run.time_solve_s << " s  objective " << s.final_objective << "  valid "
-              << (run.valid ? "yes" : "NO") << "  total " << run.time_total_s << " s\n";
+              << ")  solver " << s.brief_report() << "  valid " << (run.valid ? "yes" : "NO") << "  total "
+              << run.time_total_s << " s\n";
   if (!run.valid) {
     std::cerr << "spheremorph: " << a.input << ": no valid map: " << s.message << "\n"
               << s.certificate.report() << "nothing written to " << a.output << "\n";
@@ -266,11 +265,12 @@ int cmd_param(const ParamArgs& a) {
                 << ")";
     else if (s.end_state == EndState::FinalIterate) {
       std::cerr << "solver did not converge (" << to_string(s.status) << ", " << s.native_status << ")";
-      if (s.status == SolveStatus::IterationLimit) {  // the limit in effect: a back-end option may replace --max-iter
-        std::string limit = "--max-iter " + std::to_string(a.max_iter);
-        for (const auto& [k, v] : s.options_used)
-          if (k == "max_iter" || k == "max_evaluations") limit = k + "=" + v;
-        std::cerr << " at " << limit << (s.backend == "nlopt" ? " (objective evaluations)" : "");
+      if (s.limit != SolveLimit::None) {  // the limit in effect: a back-end option may replace --max-iter
+        std::ostringstream value;
+        value << s.limit_value;
+        const char* own = s.limit == SolveLimit::Time ? "--time-limit " : "--max-iter ";
+        std::cerr << " at " << (s.limit_option.empty() ? own + value.str() : s.limit_option + "=" + value.str())
+                  << (s.limit == SolveLimit::Evaluations ? " (objective evaluations)" : "");
       }
     }
     else
@@ -456,11 +456,17 @@ int main(int argc, char** argv) {
     if (*feat) return cmd_features(feat_in, feat_out, feat_json);
     if (*info) return cmd_info(info_in, info_json);
     if (*solvers) {
-      for (const auto& b : available_backends())
-        std::cout << b.name << ": " << b.description << "\n    exact_hessian=" << b.exact_hessian
+      for (const auto& b : available_backends()) {
+        std::cout << b.name << " " << b.version << ": " << b.description << "\n    exact_hessian=" << b.exact_hessian
                   << " sparse=" << b.sparse << " sphere_as_constraints=" << b.handles_equalities
                   << " feasible_iterates=" << b.feasible_iterates << " edge_constraints=" << b.edge_constraints
                   << " accepts_invalid_start=" << b.accepts_invalid_start << "\n";
+        if (!b.algorithms.empty()) {
+          std::cout << "    algorithm=";
+          for (size_t k = 0; k < b.algorithms.size(); ++k) std::cout << (k ? "|" : "") << b.algorithms[k];
+          std::cout << " (default " << b.algorithms.front() << ")\n";
+        }
+      }
       return kOk;
     }
   } catch (const InputError& e) {

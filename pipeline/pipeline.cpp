@@ -43,11 +43,33 @@ nlohmann::json init_json(const InitResult& r) {
           {"left_because", r.left_because}};
 }
 
+// The budget that ended a solve: {"kind": none|iterations|evaluations|time, "value", "option"}.
+nlohmann::json limit_json(const SolverSummary& s) {
+  nlohmann::json j = {{"kind", to_string(s.limit)}};
+  if (s.limit != SolveLimit::None) j["value"] = s.limit_value, j["option"] = s.limit_option;
+  return j;
+}
+
+// Typed per-phase figures: [{"name", "count", "time_s" (when measured), "figures": {...}}].
+nlohmann::json phases_json(const SolverSummary& s) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const SolvePhase& ph : s.phases) {
+    nlohmann::json j = {{"name", ph.name}, {"count", ph.count}};
+    if (ph.time_s >= 0) j["time_s"] = ph.time_s;
+    nlohmann::json figures = nlohmann::json::object();
+    for (const auto& [k, v] : ph.figures) figures[k] = v;
+    j["figures"] = figures;
+    out.push_back(j);
+  }
+  return out;
+}
+
 nlohmann::json solve_json(const SolverSummary& s) {
   return {{"status", to_string(s.status)},      {"solver_status", s.native_status},
           {"iterations", s.iterations},         {"time_s", s.time_s},
           {"initial_objective", s.initial_objective}, {"objective", s.final_objective},
-          {"end_state", to_string(s.end_state)}, {"message", s.message}};
+          {"end_state", to_string(s.end_state)}, {"message", s.message},
+          {"limit", limit_json(s)},             {"solver_version", s.backend_version}};
 }
 }  // namespace
 
@@ -96,7 +118,7 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& req) {
 }
 
 void check_param_request(Backend& backend, const ParamRequest& req) {
-  check_backend_options(backend, req.solver_options);
+  if (const std::string why = backend.validate(req.solver_options); !why.empty()) throw std::invalid_argument(why);
   if (req.allow_invalid_start && !backend.info().accepts_invalid_start) {
     std::string can;
     for (const auto& b : available_backends())
@@ -322,6 +344,10 @@ nlohmann::json param_stats(const LoadedMesh& in, const std::string& input_path, 
   j["end_state"] = to_string(s.end_state);
   j["solver_status"] = s.native_status;
   j["solver_message"] = s.message;
+  j["solver_version"] = s.backend_version;
+  j["solver_brief"] = s.brief_report();
+  j["limit"] = limit_json(s);
+  j["phases"] = phases_json(s);
   j["succeeded"] = run.succeeded();
   j["meets_eps"] = run.meets_eps();
   nlohmann::json opts = nlohmann::json::object();

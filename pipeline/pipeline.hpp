@@ -74,7 +74,7 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& request);
 /// The same with a given back-end (tests: one that cannot leave a start).
 ParamRun run_param(const TriMesh& mesh, const ParamRequest& request, Backend& backend);
 
-/// The checks run_param makes before any work: back-end options (check_backend_options) and
+/// The checks run_param makes before any work: back-end options (Backend::validate) and
 /// allow_invalid_start against the back-end's capability. Throws std::invalid_argument.
 void check_param_request(Backend& backend, const ParamRequest& request);
 

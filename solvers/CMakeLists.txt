@@ -5,22 +5,58 @@ target_link_libraries(sm_solver_api PUBLIC sm_param)
 
 add_library(sm_solvers api/registry.cpp)
 target_link_libraries(sm_solvers PUBLIC sm_solver_api)
+target_compile_definitions(sm_solvers PRIVATE SM_PROJECT_VERSION="${PROJECT_VERSION}")
 
-if(SPHEREMORPH_WITH_IPOPT)
-  add_library(sm_solver_ipopt ipopt/ipopt_backend.cpp)
-  target_include_directories(sm_solver_ipopt PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/ipopt)
-  target_link_libraries(sm_solver_ipopt PUBLIC sm_solver_api PRIVATE PkgConfig::IPOPT)
-  target_link_libraries(sm_solvers PUBLIC sm_solver_ipopt)
-  target_compile_definitions(sm_solvers PRIVATE SM_HAVE_IPOPT)
-endif()
+# sm_add_backend(<name> SOURCES <file>... [PACKAGE <find_package arguments>...] [LIBRARIES <target>...]
+#                [DEFAULT ON|OFF] [HELP <text>])
+# Adds the back-end in folder <name>/: option SPHEREMORPH_WITH_<NAME> (DEFAULT, ON unless given),
+# and when it is on, find_package(<PACKAGE> REQUIRED), target sm_solver_<name> (its SOURCES, its
+# folder as include directory, linked to sm_solver_api and, privately, to LIBRARIES), linked into
+# sm_solvers and registered: <name>/ defines sm::<name>_backend_info() and
+# sm::make_<name>_backend() (solvers/api/solver.hpp), which the generated registration source
+# lists for sm::available_backends() and sm::create_backend(). <name> must be a C identifier.
+function(sm_add_backend name)
+  cmake_parse_arguments(PARSE_ARGV 1 B "" "DEFAULT;HELP" "SOURCES;PACKAGE;LIBRARIES")
+  if(NOT name MATCHES "^[a-z_][a-z0-9_]*$")
+    message(FATAL_ERROR "sm_add_backend: the name '${name}' is not a lower-case C identifier")
+  endif()
+  if(NOT B_SOURCES)
+    message(FATAL_ERROR "sm_add_backend(${name}): SOURCES is required")
+  endif()
+  if(NOT DEFINED B_DEFAULT)
+    set(B_DEFAULT ON)
+  endif()
+  if(NOT B_HELP)
+    set(B_HELP "Build the ${name} back-end")
+  endif()
+  string(TOUPPER "${name}" upper)
+  option(SPHEREMORPH_WITH_${upper} "${B_HELP}" ${B_DEFAULT})
+  if(NOT SPHEREMORPH_WITH_${upper})
+    return()
+  endif()
+  if(B_PACKAGE)
+    find_package(${B_PACKAGE} REQUIRED)
+  endif()
+  list(TRANSFORM B_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
+  add_library(sm_solver_${name} ${B_SOURCES})
+  target_include_directories(sm_solver_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/${name})
+  target_link_libraries(sm_solver_${name} PUBLIC sm_solver_api PRIVATE ${B_LIBRARIES})
+  target_compile_definitions(sm_solver_${name} PRIVATE SM_PROJECT_VERSION="${PROJECT_VERSION}")
+  target_link_libraries(sm_solvers PUBLIC sm_solver_${name})
+  set_property(GLOBAL APPEND PROPERTY SM_REGISTERED_BACKENDS ${name})
+endfunction()
 
-# Native barrier-Newton back-end (solvers/newton). Uses CHOLMOD when found, else Eigen's
-# SimplicialLDLT; OpenMP for the per-face loops when available.
-option(SPHEREMORPH_WITH_NEWTON "Build the native barrier-Newton back-end" ON)
-if(SPHEREMORPH_WITH_NEWTON)
-  add_library(sm_solver_newton newton/newton_backend.cpp newton/newton_barrier.cpp)
-  target_include_directories(sm_solver_newton PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/newton)
-  target_link_libraries(sm_solver_newton PUBLIC sm_solver_api)
+# One line per back-end, in the order `spheremorph solvers` lists them.
+sm_add_backend(ipopt SOURCES ipopt/ipopt_backend.cpp LIBRARIES PkgConfig::IPOPT HELP "Build the Ipopt back-end")
+sm_add_backend(newton SOURCES newton/newton_backend.cpp newton/newton_barrier.cpp
+               HELP "Build the native barrier-Newton back-end")
+sm_add_backend(nlopt SOURCES nlopt/nlopt_backend.cpp PACKAGE NLopt 2.7 CONFIG LIBRARIES NLopt::nlopt
+               HELP "Build the NLopt back-end")
+sm_add_backend(ceres SOURCES ceres/ceres_backend.cpp PACKAGE Ceres 2.1 CONFIG LIBRARIES Ceres::ceres
+               HELP "Build the Ceres back-end")
+
+# newton: CHOLMOD when found, else Eigen's SimplicialLDLT; OpenMP for the per-face loops when available.
+if(TARGET sm_solver_newton)
   find_path(SM_CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse)
   find_library(SM_CHOLMOD_LIBRARY cholmod)
   if(SM_CHOLMOD_INCLUDE_DIR AND SM_CHOLMOD_LIBRARY)
@@ -34,32 +70,23 @@ if(SPHEREMORPH_WITH_NEWTON)
   if(OpenMP_CXX_FOUND)
     target_link_libraries(sm_solver_newton PRIVATE OpenMP::OpenMP_CXX)
   endif()
-  target_link_libraries(sm_solvers PUBLIC sm_solver_newton)
-  target_compile_definitions(sm_solvers PRIVATE SM_HAVE_NEWTON)
 endif()
 
-# NLopt back-end (solvers/nlopt): barrier L-BFGS on normalised vertices (default), AUGLAG around
-# L-BFGS and SLSQP on the exact constrained problem (dense, size-limited).
-# NLopt and Ceres are built by default (ON); -DSPHEREMORPH_WITH_NLOPT=OFF / -DSPHEREMORPH_WITH_CERES=OFF leave them out.
-option(SPHEREMORPH_WITH_NLOPT "Build the NLopt back-end" ON)
-if(SPHEREMORPH_WITH_NLOPT)
-  find_package(NLopt 2.7 CONFIG REQUIRED)
-  add_library(sm_solver_nlopt nlopt/nlopt_backend.cpp)
-  target_include_directories(sm_solver_nlopt PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/nlopt)
-  target_link_libraries(sm_solver_nlopt PUBLIC sm_solver_api PRIVATE NLopt::nlopt)
-  target_link_libraries(sm_solvers PUBLIC sm_solver_nlopt)
-  target_compile_definitions(sm_solvers PRIVATE SM_HAVE_NLOPT)
-endif()
-
-# Ceres back-end (solvers/ceres): vertices on SphereManifold<3>, least-squares objective and a
-# per-face barrier residual, trust region with sparse normal Cholesky.
-option(SPHEREMORPH_WITH_CERES "Build the Ceres back-end" ON)
-if(SPHEREMORPH_WITH_CERES)
-  find_package(Ceres 2.1 CONFIG REQUIRED)
-  add_library(sm_solver_ceres ceres/ceres_backend.cpp)
-  target_include_directories(sm_solver_ceres PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/ceres)
-  target_link_libraries(sm_solver_ceres PUBLIC sm_solver_api PRIVATE Ceres::ceres)
-  target_link_libraries(sm_solvers PUBLIC sm_solver_ceres)
-  target_compile_definitions(sm_solvers PRIVATE SM_HAVE_CERES)
-endif()
-
+# The registration source: every back-end added above, by its two functions.
+get_property(sm_backends GLOBAL PROPERTY SM_REGISTERED_BACKENDS)
+set(sm_decls "")
+set(sm_entries "")
+foreach(b IN LISTS sm_backends)
+  string(APPEND sm_decls "BackendInfo ${b}_backend_info();\nstd::unique_ptr<Backend> make_${b}_backend();\n")
+  string(APPEND sm_entries "      {\"${b}\", &${b}_backend_info, &make_${b}_backend},\n")
+endforeach()
+set(sm_registration_cpp ${CMAKE_CURRENT_BINARY_DIR}/generated/registered_backends.cpp)
+include(${PROJECT_SOURCE_DIR}/cmake/write_if_changed.cmake)
+string(CONCAT sm_registration
+  "// Generated by solvers/CMakeLists.txt (sm_add_backend): the back-ends of this build.\n"
+  "#include \"registered_backends.hpp\"\n\nnamespace sm {\n\n${sm_decls}\n"
+  "const std::vector<RegisteredBackend>& registered_backends() {\n"
+  "  static const std::vector<RegisteredBackend> all = {\n${sm_entries}  };\n  return all;\n}\n\n}  // namespace sm\n")
+write_if_changed(${sm_registration_cpp} "${sm_registration}")
+target_sources(sm_solvers PRIVATE ${sm_registration_cpp})
+target_include_directories(sm_solvers PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/api)

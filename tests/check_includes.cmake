@@ -8,7 +8,7 @@
 #     and the other starts (target sm_starts, below it) do not include it;
 #   - solvers/ does not include the multilevel start (it sits above the back-ends);
 #   - render/ includes nothing from solvers/ (nor pipeline/, cli/, experiments/, tests/);
-#   - a back-end folder of solvers/ (ipopt, newton, nlopt, ceres) includes no header of another.
+#   - a back-end folder of solvers/ (every folder there but api/) includes no header of another.
 # The project includes headers by bare name ("mesh.hpp") with per-target include directories, so a
 # header is resolved as the compiler would find it in the tree: beside the including file, then as a
 # path from the source root, then by which source folder holds a file of that name. Headers found
@@ -21,7 +21,6 @@
 cmake_minimum_required(VERSION 3.20)
 
 set(SM_SOURCE_FOLDERS core starts solvers render pipeline cli experiments tests features)
-set(SM_BACKENDS ipopt newton nlopt ceres)
 # The files of starts/ that need a back-end (by name without extension): layer "starts/multilevel".
 set(SM_STARTS_ABOVE_SOLVERS multilevel compute_start)
 
@@ -63,7 +62,7 @@ function(sm_forbidden out from to)
   elseif(from MATCHES "^solvers/" AND to MATCHES "^solvers/" AND NOT from STREQUAL to)
     string(REGEX REPLACE "^solvers/" "" fb "${from}")
     string(REGEX REPLACE "^solvers/" "" tb "${to}")
-    if(fb IN_LIST SM_BACKENDS AND tb IN_LIST SM_BACKENDS)
+    if(NOT fb STREQUAL "api" AND NOT tb STREQUAL "api")  # every folder of solvers/ but api/ is a back-end
       set(why "a back-end (solvers/${fb}) may not include another back-end's header (solvers/${tb})")
     endif()
   endif()

@@ -1,9 +1,11 @@
-// BackendOptionReader: parsed, range-checked, recorded, and unknown or inapplicable keys refused.
+// BackendOptionReader: parsed, range-checked, recorded, and unknown or inapplicable keys refused; the
+// contract's small parts (ProgressCallback, refusal_of, SolverSummary::brief_report).
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "backend_options.hpp"
+#include "solver.hpp"
 
 namespace {
 using sm::BackendOptionReader;
@@ -85,5 +87,55 @@ TEST(BackendOptions, UnreadKeyIsRefusedWithContext) {
               std::string::npos)
         << e.what();
   }
+}
+using namespace sm;
+
+// The progress callback: a callable returning nothing continues; one returning ProgressAction says so.
+TEST(SolverContract, ProgressCallbackTakesBothKindsOfCallable) {
+  ProgressCallback none;
+  EXPECT_FALSE(none);
+  EXPECT_EQ(none(IterationRecord{}), ProgressAction::Continue);
+  int calls = 0;
+  ProgressCallback counting = [&](const IterationRecord&) { ++calls; };
+  EXPECT_TRUE(counting);
+  EXPECT_EQ(counting(IterationRecord{}), ProgressAction::Continue);
+  EXPECT_EQ(calls, 1);
+  ProgressCallback stopping = [](const IterationRecord& r) {
+    return r.iteration >= 3 ? ProgressAction::Stop : ProgressAction::Continue;
+  };
+  IterationRecord r;
+  r.iteration = 2;
+  EXPECT_EQ(stopping(r), ProgressAction::Continue);
+  r.iteration = 3;
+  EXPECT_EQ(stopping(r), ProgressAction::Stop);
+  SolverOptions o;
+  o.progress = nullptr;
+  EXPECT_FALSE(o.progress);
+}
+
+TEST(SolverContract, RefusalOfGivesTheMessageOrNothing) {
+  EXPECT_EQ(refusal_of([] {}), "");
+  EXPECT_EQ(refusal_of([] { BackendOptionReader("demo", {{"typo", "1"}}).finish(); }), "demo: unknown option 'typo'");
+  EXPECT_EQ(refusal_of([] { BackendOptionReader("demo", {{"a", "x"}}).number("a", 1, 0, 2); }),
+            "demo: option a=x is not a number in [0, 2]");
+}
+
+TEST(SolverContract, BriefReportIsOneLineWithTheLimit) {
+  SolverSummary s;
+  s.backend = "demo";
+  s.status = SolveStatus::IterationLimit;
+  s.native_status = "MAXEVAL";
+  s.iterations = 7;
+  s.initial_objective = 2, s.final_objective = 1;
+  s.end_state = EndState::FinalIterate;
+  s.limit = SolveLimit::Evaluations, s.limit_value = 3000, s.limit_option = "max_evaluations";
+  EXPECT_EQ(s.brief_report().find('\n'), std::string::npos);
+  EXPECT_NE(s.brief_report().find("demo: iteration_limit (MAXEVAL), 7 it"), std::string::npos) << s.brief_report();
+  EXPECT_NE(s.brief_report().find("evaluations limit max_evaluations=3000"), std::string::npos) << s.brief_report();
+  s.limit = SolveLimit::None, s.status = SolveStatus::Stopped;
+  EXPECT_EQ(s.brief_report().find("limit"), std::string::npos) << s.brief_report();
+  EXPECT_NE(s.brief_report().find("stopped by the caller"), std::string::npos) << s.brief_report();
+  EXPECT_STREQ(to_string(SolveLimit::Time), "time");
+  EXPECT_STREQ(to_string(SolveStatus::Stopped), "stopped");
 }
 }  // namespace

@@ -1,6 +1,9 @@
 // Conformance of every back-end to the contract of solvers/api/solver.hpp, written once and run for
-// each back-end by name (and for the extra formulations a back-end offers). A back-end that is not
-// compiled into this build is skipped. Adding a back-end = adding its name to kBackends.
+// every back-end of the registry (available_backends(): what sm_add_backend compiled in, "none"
+// aside) and for every formulation it lists in BackendInfo::algorithms; what a back-end promises
+// beyond the common contract is checked by its capability flags (exact_hessian, feasible_iterates,
+// handles_equalities, edge_constraints, accepts_invalid_start). A new back-end is held to all of it
+// with no change here.
 //
 // The contract checked: (a) a problem with a known optimum is solved to it with a certified map;
 // (b) from a valid start the result has no flipped face and a lower objective; (c) from a folded
@@ -12,6 +15,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <ostream>
 #include <string>
@@ -26,13 +30,11 @@ namespace {
 
 using namespace sm;
 
-// Every back-end, by its registry name.
-const char* const kBackends[] = {"ipopt", "nlopt", "ceres", "newton"};
-
 struct Variant {
   std::string backend;
   std::vector<std::pair<std::string, std::string>> options;  // extra backend_options
   std::string label;                                          // test-name suffix
+  BackendInfo info;
 };
 
 void PrintTo(const Variant& v, std::ostream* os) {
@@ -40,12 +42,21 @@ void PrintTo(const Variant& v, std::ostream* os) {
   for (const auto& [k, val] : v.options) *os << " " << k << "=" << val;
 }
 
+std::string identifier(std::string s) {
+  for (char& c : s)
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  return s;
+}
+
+// Every back-end of the registry with its default formulation, then each further formulation.
 std::vector<Variant> variants() {
   std::vector<Variant> v;
-  for (const char* name : kBackends) v.push_back({name, {}, name});
-  // Other formulations of the same back-end, held to the same contract.
-  v.push_back({"nlopt", {{"algorithm", "auglag-lbfgs"}}, "nlopt_auglag_lbfgs"});
-  v.push_back({"nlopt", {{"algorithm", "slsqp"}}, "nlopt_slsqp"});
+  for (const BackendInfo& b : available_backends()) {
+    if (b.name == "none") continue;  // no optimization: not held to the solving contract
+    v.push_back({b.name, {}, identifier(b.name), b});
+    for (size_t k = 1; k < b.algorithms.size(); ++k)
+      v.push_back({b.name, {{"algorithm", b.algorithms[k]}}, identifier(b.name + "_" + b.algorithms[k]), b});
+  }
   return v;
 }
 
@@ -143,6 +154,11 @@ TEST_P(Conformance, FoldedStartIsRefusedOrRepaired) {
   if (s.status == SolveStatus::InvalidStart && !repaired) {
     EXPECT_EQ(s.end_state, EndState::Invalid);
   }
+  // A back-end that accepts such a start solves from it (run_param passes it with
+  // --allow-invalid-start): it is not refused.
+  if (GetParam().info.accepts_invalid_start && GetParam().options.empty()) {
+    EXPECT_NE(s.status, SolveStatus::InvalidStart) << s.message;
+  }
 }
 
 // (d) max_iterations = 1: IterationLimit, and a certified map or end state Invalid.
@@ -159,6 +175,85 @@ TEST_P(Conformance, OneIterationReportsIterationLimit) {
   EXPECT_LE(s.iterations, 1);
   EXPECT_TRUE(s.certificate.valid || s.end_state == EndState::Invalid);
   EXPECT_NE(s.end_state, EndState::Invalid);  // the start is valid, so at worst it comes back
+  EXPECT_EQ(s.limit, SolveLimit::Iterations) << to_string(s.limit);
+  EXPECT_EQ(s.limit_value, 1);
+  EXPECT_TRUE(s.limit_option.empty()) << s.limit_option;
+  EXPECT_NE(s.brief_report().find("iterations limit 1"), std::string::npos) << s.brief_report();
+  // Every iterate of such a back-end is a valid map: the one it stops at is returned.
+  if (GetParam().info.feasible_iterates && GetParam().options.empty()) {
+    EXPECT_EQ(s.end_state, EndState::FinalIterate);
+  }
+}
+
+// The progress callback stops the solve: status Stopped, no limit, a certified map (the start is
+// valid), and no further iterations after the one that said Stop.
+TEST_P(Conformance, ProgressCallbackStopsTheSolve) {
+  const TriMesh m = shapes::bumpy_sphere(2, 0.3, 7);
+  const Points target = central_projection(m, surface_centroid(m));
+  const Points start = rotated(target, 0.8);
+  SphereProblem p(m.F, target, 1e-3);
+  SolverOptions o = options();
+  int calls = 0, stop_at = -1;
+  o.progress = [&](const IterationRecord& r) {
+    ++calls;
+    if (r.iteration < 2) return ProgressAction::Continue;
+    if (stop_at < 0) stop_at = calls;
+    return ProgressAction::Stop;
+  };
+  const SolverSummary s = solve(p, start, o);
+  expect_honest(p, s);
+  ASSERT_GT(stop_at, 0) << "the solve ended before its second iteration: " << s.message;
+  EXPECT_EQ(s.status, SolveStatus::Stopped) << to_string(s.status) << ": " << s.message;
+  EXPECT_EQ(calls, stop_at) << "progress was called again after it said Stop";
+  EXPECT_EQ(s.limit, SolveLimit::None);
+  EXPECT_TRUE(s.certificate.valid) << s.certificate.report();
+  EXPECT_NE(s.end_state, EndState::Invalid);
+  EXPECT_LE(s.final_objective, s.initial_objective);
+  EXPECT_NE(s.brief_report().find("stopped by the caller"), std::string::npos) << s.brief_report();
+}
+
+// validate() gives solve()'s refusal without a problem: the same message, and "" for what solve takes.
+TEST_P(Conformance, ValidateGivesTheRefusalOfSolve) {
+  const TriMesh ico = shapes::icosphere(1);
+  SphereProblem p(ico.F, ico.V, 1e-3);
+  SolverOptions o = options();
+  EXPECT_EQ(backend_->validate(o), "");
+  o.backend_options.push_back({"no_such_option_anywhere", "1"});
+  const std::string why = backend_->validate(o);
+  EXPECT_NE(why.find("no_such_option_anywhere"), std::string::npos) << why;
+  EXPECT_EQ(why.rfind(GetParam().backend + ":", 0), 0u) << "the message names the back-end: " << why;
+  try {
+    solve(p, ico.V, o);
+    ADD_FAILURE() << "solve took an option validate refused";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()), why);
+  }
+  o = options();
+  const std::pair<std::string, std::string> kv =
+      o.backend_options.empty() ? std::pair<std::string, std::string>{"x", "1"} : o.backend_options.front();
+  if (o.backend_options.empty()) o.backend_options.push_back(kv);
+  o.backend_options.push_back(kv);
+  EXPECT_NE(backend_->validate(o).find("given twice"), std::string::npos) << backend_->validate(o);
+  EXPECT_THROW(check_backend_options(*backend_, o), std::invalid_argument);
+}
+
+// A problem with edge rows (eq. 13) is solved by a back-end that states them and refused by the others.
+TEST_P(Conformance, EdgeConstraintsByCapability) {
+  const TriMesh ico = shapes::icosphere(1);
+  SphereProblem p(ico.F, ico.V, 1e-3);
+  std::vector<double> values, bands;  // v_i . v_j of the target, within a wide band
+  for (const auto& [i, j] : p.edges()) values.push_back(ico.V.row(i).dot(ico.V.row(j))), bands.push_back(0.5);
+  p.set_edge_constraints(values, bands);
+  const Points start = rotated(ico.V, 0.1);
+  const SolverSummary s = solve(p, start, options());
+  expect_honest(p, s);
+  if (GetParam().info.edge_constraints) {
+    EXPECT_TRUE(s.status == SolveStatus::Converged || s.status == SolveStatus::Acceptable) << s.message;
+  } else {
+    EXPECT_EQ(s.status, SolveStatus::Failed) << s.message;
+    EXPECT_EQ(s.native_status, "unsupported_problem");
+    EXPECT_EQ(s.end_state, EndState::Start);
+  }
 }
 
 // (e) The summary is filled in; trace and progress when asked, no trace when not.
@@ -182,6 +277,16 @@ TEST_P(Conformance, SummaryFieldsAreFilled) {
   EXPECT_FALSE(s.options_used.empty());
   EXPECT_NEAR(s.initial_objective, p.objective(start.data()), 1e-12);
   EXPECT_NE(s.status, SolveStatus::NotRun);
+  EXPECT_FALSE(s.backend_version.empty());
+  EXPECT_EQ(s.backend_version, GetParam().info.version);
+  if (GetParam().info.exact_hessian) {
+    EXPECT_GT(s.hessian_evaluations, 0) << "exact_hessian, yet no Hessian evaluated";
+  }
+  // Sphere constraints held by the variables (a manifold or a normalisation): the back-end's own
+  // objective is the returned map's.
+  if (!GetParam().info.handles_equalities && GetParam().options.empty() && s.end_state == EndState::FinalIterate) {
+    EXPECT_NEAR(s.solver_objective, s.final_objective, 1e-9 * (1 + s.final_objective));
+  }
   for (size_t k = 1; k < s.trace.size(); ++k) EXPECT_GE(s.trace[k].time_s, s.trace[k - 1].time_s);
 
   o.keep_trace = false;
@@ -221,6 +326,7 @@ TEST_P(Conformance, RegisteredUnderItsName) {
   for (const auto& b : available_backends()) listed |= b.name == GetParam().backend;
   EXPECT_TRUE(listed);
   EXPECT_EQ(backend_->info().name, GetParam().backend);
+  EXPECT_FALSE(backend_->info().version.empty());
 }
 
 INSTANTIATE_TEST_SUITE_P(AllBackends, Conformance, testing::ValuesIn(variants()),

@@ -1,21 +1,11 @@
-// The back-end registry: every back-end compiled into this build, by name.
+// The back-end registry: "none" and every back-end that sm_add_backend (solvers/CMakeLists.txt)
+// compiled into this build, by name (the generated registered_backends.cpp lists them).
 #include <chrono>
 
 #include "backend_options.hpp"
+#include "registered_backends.hpp"
 #include "solver.hpp"
 #include "timing.hpp"
-#ifdef SM_HAVE_IPOPT
-#include "ipopt_backend.hpp"
-#endif
-#ifdef SM_HAVE_NEWTON
-#include "newton_backend.hpp"
-#endif
-#ifdef SM_HAVE_NLOPT
-#include "nlopt_backend.hpp"
-#endif
-#ifdef SM_HAVE_CERES
-#include "ceres_backend.hpp"
-#endif
 
 namespace sm {
 namespace {
@@ -24,16 +14,22 @@ namespace {
 class NoneBackend : public Backend {
  public:
   BackendInfo info() const override {
-    return {"none", "no optimization: the initial map is the result", false, false, false, true};
+    BackendInfo i{"none", "no optimization: the initial map is the result", false, false, false, true};
+    i.version = SM_PROJECT_VERSION;
+    return i;
+  }
+  std::string validate(const SolverOptions& options) const override {
+    return refusal_of([&] { BackendOptionReader("none", options.backend_options).finish(); });  // it takes no options
   }
   SolverSummary solve(const SphereProblem& problem, const Points& start, const SolverOptions& options) override {
     const auto t0 = std::chrono::steady_clock::now();
-    BackendOptionReader("none", options.backend_options).finish();  // it takes no options
+    check_backend_options(*this, options);
     SolverSummary s;
     s.backend = "none";
     s.status = SolveStatus::NotRun;
     s.native_status = "none";
     s.message = "no optimization requested";
+    s.backend_version = SM_PROJECT_VERSION;
     s.initial_objective = problem.objective(start.data());
     s.solver_objective = s.initial_objective;
     finalize_end_state(problem, start, nullptr, nullptr, options, s);
@@ -48,12 +44,18 @@ class CapabilityGuard : public Backend {
  public:
   explicit CapabilityGuard(std::unique_ptr<Backend> inner) : inner_(std::move(inner)), info_(inner_->info()) {}
   BackendInfo info() const override { return info_; }
+  std::string validate(const SolverOptions& options) const override { return inner_->validate(options); }
   SolverSummary solve(const SphereProblem& problem, const Points& start, const SolverOptions& options) override {
-    if (!problem.has_edge_constraints() || info_.edge_constraints) return inner_->solve(problem, start, options);
+    if (!problem.has_edge_constraints() || info_.edge_constraints) {
+      SolverSummary s = inner_->solve(problem, start, options);
+      if (s.backend_version.empty()) s.backend_version = info_.version;
+      return s;
+    }
     SolverSummary s;
     s.backend = info_.name;
     s.status = SolveStatus::Failed;
     s.native_status = "unsupported_problem";
+    s.backend_version = info_.version;
     s.message = info_.name + " does not state edge constraints (eq. 13); use a back-end that does (ipopt)";
     s.initial_objective = s.solver_objective = problem.objective(start.data());
     finalize_end_state(problem, start, nullptr, nullptr, options, s);
@@ -67,18 +69,8 @@ class CapabilityGuard : public Backend {
 
 std::unique_ptr<Backend> create_unguarded(const std::string& name) {
   if (name == "none") return std::make_unique<NoneBackend>();
-#ifdef SM_HAVE_IPOPT
-  if (name == "ipopt") return make_ipopt_backend();
-#endif
-#ifdef SM_HAVE_NEWTON
-  if (name == "newton") return make_newton_backend();
-#endif
-#ifdef SM_HAVE_NLOPT
-  if (name == "nlopt") return make_nlopt_backend();
-#endif
-#ifdef SM_HAVE_CERES
-  if (name == "ceres") return make_ceres_backend();
-#endif
+  for (const RegisteredBackend& b : registered_backends())
+    if (b.name == name) return b.make();
   return nullptr;
 }
 
@@ -87,18 +79,7 @@ std::unique_ptr<Backend> create_unguarded(const std::string& name) {
 std::vector<BackendInfo> available_backends() {
   std::vector<BackendInfo> out;
   out.push_back(NoneBackend().info());
-#ifdef SM_HAVE_IPOPT
-  out.push_back(ipopt_backend_info());
-#endif
-#ifdef SM_HAVE_NEWTON
-  out.push_back(newton_backend_info());
-#endif
-#ifdef SM_HAVE_NLOPT
-  out.push_back(nlopt_backend_info());
-#endif
-#ifdef SM_HAVE_CERES
-  out.push_back(ceres_backend_info());
-#endif
+  for (const RegisteredBackend& b : registered_backends()) out.push_back(b.info());
   return out;
 }
 

@@ -1,6 +1,7 @@
 #include "solver.hpp"
 
 #include <cmath>
+#include <sstream>
 
 #include "shapes.hpp"
 
@@ -16,6 +17,7 @@ const char* to_string(SolveStatus s) {
     case SolveStatus::Failed: return "failed";
     case SolveStatus::InvalidStart: return "invalid_start";
     case SolveStatus::NotRun: return "not_run";
+    case SolveStatus::Stopped: return "stopped";
   }
   return "unknown";
 }
@@ -28,6 +30,30 @@ const char* to_string(EndState s) {
     case EndState::Invalid: return "invalid";
   }
   return "unknown";
+}
+
+const char* to_string(SolveLimit l) {
+  switch (l) {
+    case SolveLimit::None: return "none";
+    case SolveLimit::Iterations: return "iterations";
+    case SolveLimit::Evaluations: return "evaluations";
+    case SolveLimit::Time: return "time";
+  }
+  return "unknown";
+}
+
+std::string SolverSummary::brief_report() const {
+  std::ostringstream s;
+  s.precision(6);
+  s << backend << ": " << to_string(status) << " (" << native_status << "), " << iterations << " it, " << time_s
+    << " s, objective " << initial_objective << " -> " << final_objective << ", " << to_string(end_state);
+  if (limit != SolveLimit::None) {
+    s << ", " << to_string(limit) << " limit ";
+    if (!limit_option.empty()) s << limit_option << "=";
+    s << limit_value;
+  }
+  if (status == SolveStatus::Stopped) s << ", stopped by the caller";
+  return s.str();
 }
 
 Points normalized_rows(const Points& X) {
@@ -83,16 +109,9 @@ void finalize_end_state(const SphereProblem& problem, const Points& start, const
   summary.end_state = EndState::Invalid;
 }
 
-void check_backend_options(Backend& backend, const SolverOptions& options) {
-  if (options.backend_options.empty()) return;
-  const TriMesh octa = shapes::octahedron();
-  SphereProblem tiny(octa.F, octa.V, kDefaultEpsFraction);
-  SolverOptions probe = options;
-  probe.max_iterations = 1;
-  probe.time_limit_s = 0;
-  probe.progress = nullptr;
-  probe.keep_trace = false;
-  backend.solve(tiny, octa.V, probe);  // throws std::invalid_argument for a refused option
+void check_backend_options(const Backend& backend, const SolverOptions& options) {
+  const std::string why = backend.validate(options);
+  if (!why.empty()) throw std::invalid_argument(why);
 }
 
 }  // namespace sm

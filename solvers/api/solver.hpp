@@ -4,8 +4,11 @@
 // SolverSummary. Its end state always goes through the same certificate (finalize_end_state):
 // a back-end never returns an uncertified map as its result.
 #include <functional>
+#include <cstddef>
 #include <memory>
+#include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -23,7 +26,8 @@ enum class SolveStatus {
   Infeasible,       ///< back-end reports the constraints cannot be met
   Failed,           ///< numerical or internal failure
   InvalidStart,     ///< refused: the start map is not certified valid
-  NotRun            ///< no optimization requested (solver "none")
+  NotRun,           ///< no optimization requested (solver "none")
+  Stopped           ///< stopped by the caller (SolverOptions::progress returned ProgressAction::Stop)
 };
 const char* to_string(SolveStatus s);
 
@@ -36,6 +40,19 @@ enum class EndState {
 };
 const char* to_string(EndState s);
 
+/// The budget that ended a solve (SolverSummary::limit): None when no budget did (converged,
+/// failed, stopped by the caller).
+enum class SolveLimit {
+  None,
+  Iterations,   ///< SolverOptions::max_iterations (or the back-end option that replaces it)
+  Evaluations,  ///< the back-end's evaluation budget (e.g. nlopt's max_evaluations)
+  Time          ///< SolverOptions::time_limit_s (or the back-end option that replaces it)
+};
+const char* to_string(SolveLimit l);
+
+/// What the progress callback tells the back-end after an iteration.
+enum class ProgressAction { Continue, Stop };
+
 struct IterationRecord {
   int iteration = 0;
   double objective = 0;
@@ -44,16 +61,57 @@ struct IterationRecord {
   double time_s = 0;                ///< since the start of the solve
 };
 
+/// The progress callback of SolverOptions: called once per iteration from the solving thread. It
+/// returns ProgressAction::Stop to end the solve early; a callable that returns nothing means
+/// Continue. Every back-end honours Stop at its next iteration boundary (Ipopt's
+/// intermediate_callback returning false, NLopt's forced stop, Ceres' IterationCallback, newton's
+/// loop): the solve ends with status Stopped through finalize_end_state like any other (the last
+/// iterate when it is certified valid, else the best valid one evaluated, else the start).
+class ProgressCallback {
+ public:
+  ProgressCallback() = default;
+  ProgressCallback(std::nullptr_t) {}
+  template <class F, class R = std::invoke_result_t<F&, const IterationRecord&>,
+            class = std::enable_if_t<std::is_void_v<R> || std::is_same_v<R, ProgressAction>>>
+  ProgressCallback(F f) {  // NOLINT: implicit, so that plain lambdas are callbacks
+    if constexpr (std::is_void_v<R>)
+      fn_ = [f = std::move(f)](const IterationRecord& r) mutable {
+        f(r);
+        return ProgressAction::Continue;
+      };
+    else
+      fn_ = std::move(f);
+  }
+  explicit operator bool() const { return static_cast<bool>(fn_); }
+  ProgressAction operator()(const IterationRecord& r) const { return fn_ ? fn_(r) : ProgressAction::Continue; }
+
+ private:
+  std::function<ProgressAction(const IterationRecord&)> fn_;
+};
+
 struct SolverOptions {
+  /// Iteration budget in outer iterations for every back-end, never function evaluations: an Ipopt
+  /// iteration, a Newton step, a Ceres trust-region step, a barrier round of nlopt (an L-BFGS
+  /// minimisation at fixed mu; its exact formulations: an evaluation). Evaluation budgets are the
+  /// back-ends' own, scaled to the problem (nlopt's max_evaluations).
   int max_iterations = 3000;
   double tolerance = 1e-6;          ///< the paper's convergence tolerance
   double time_limit_s = 0;          ///< 0: none
   /// Back-end specific options, passed through verbatim (e.g. Ipopt's "mu_strategy"="adaptive").
   std::vector<std::pair<std::string, std::string>> backend_options;
-  /// Called once per iteration (from the solving thread). May be empty.
-  std::function<void(const IterationRecord&)> progress;
+  /// Called once per iteration (from the solving thread); may be empty; may stop the solve.
+  ProgressCallback progress;
   bool keep_trace = true;           ///< record every iteration in SolverSummary::trace
   CertificateOptions certificate;   ///< tolerances of the end-state certificate
+};
+
+/// Typed figures of one phase of a solve (newton's factorizations or line search, a barrier round
+/// of nlopt or ceres): how often it ran, the time in it where measured, and further named numbers.
+struct SolvePhase {
+  std::string name;
+  long count = 0;      ///< times the phase ran (factorizations, rounds, steps)
+  double time_s = -1;  ///< wall time in it; -1: not measured
+  std::vector<std::pair<std::string, double>> figures;  ///< further named numbers, in a fixed order
 };
 
 struct SolverSummary {
@@ -73,6 +131,18 @@ struct SolverSummary {
   std::vector<IterationRecord> trace;
   std::vector<std::pair<std::string, std::string>> options_used;  ///< every option as set
   Points X;                         ///< the returned map (#V x 3)
+  /// The budget that ended the solve, its value in effect and the option that set it: empty for
+  /// SolverOptions' own (max_iterations, time_limit_s), else the back-end option's key (Ipopt's
+  /// "max_iter", nlopt's "max_evaluations").
+  SolveLimit limit = SolveLimit::None;
+  double limit_value = 0;
+  std::string limit_option;
+  std::vector<SolvePhase> phases;   ///< typed per-phase figures (empty where a back-end has none)
+  std::string backend_version;      ///< BackendInfo::version of the back-end that solved
+
+  /// One line (after Ceres' Summary::BriefReport): back-end, status (native), iterations, time,
+  /// objective start -> end, end state, and the limit that ended the solve if one did.
+  std::string brief_report() const;
 };
 
 struct BackendInfo {
@@ -88,24 +158,45 @@ struct BackendInfo {
   /// ParamRequest::allow_invalid_start (`--allow-invalid-start`) and refuses the request for a
   /// back-end without it; the end is certified as always.
   bool accepts_invalid_start = false;
+  /// Version of the library behind the back-end (Ipopt's IPOPT_VERSION, nlopt_version, Ceres'
+  /// CERES_VERSION_STRING; the project's for the native ones).
+  std::string version{};
+  /// The formulations selectable by the back-end option "algorithm", the default first; empty when
+  /// the back-end has no such option. The conformance suite holds every one to the contract.
+  std::vector<std::string> algorithms{};
 };
 
 class Backend {
  public:
   virtual ~Backend() = default;
   virtual BackendInfo info() const = 0;
+  /// The refusal solve would give for options, without a problem and without solving (after Ceres'
+  /// Solver::Options::IsValid): "" when they are accepted, else the message naming the back-end,
+  /// the key and what it takes (unknown key, key given twice, bad value, out of range, a
+  /// combination the library refuses). For checking a request before expensive work.
+  virtual std::string validate(const SolverOptions& options) const = 0;
   /// Solves problem from start (#V x 3). Never throws for numerical trouble: reports it in the
-  /// summary. Throws std::invalid_argument for an unknown backend option.
+  /// summary. Throws std::invalid_argument (validate's message) for options validate refuses.
   virtual SolverSummary solve(const SphereProblem& problem, const Points& start, const SolverOptions& options) = 0;
 };
 
-/// Throws std::invalid_argument when options.backend_options would be refused by backend's solve
-/// (unknown key, bad value), without the cost of the real problem: the back-end is run for one
-/// iteration on a tiny problem (an octahedron and its own projection). For checking a request
-/// before expensive work (initial maps, output directories).
-void check_backend_options(Backend& backend, const SolverOptions& options);
+/// Throws std::invalid_argument with backend.validate(options)'s message when it is not empty.
+void check_backend_options(const Backend& backend, const SolverOptions& options);
 
-/// Back-ends compiled into this build.
+/// validate() of a back-end whose options are read by a function that throws
+/// std::invalid_argument: its message, or "" when it does not throw.
+template <class F>
+std::string refusal_of(F&& read_options) {
+  try {
+    read_options();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "";
+}
+
+/// Back-ends compiled into this build ("none" first, then in the order solvers/CMakeLists.txt adds
+/// them with sm_add_backend).
 std::vector<BackendInfo> available_backends();
 /// Creates a back-end by name ("none", "ipopt", ...); nullptr when not compiled in.
 std::unique_ptr<Backend> create_backend(const std::string& name);

@@ -197,7 +197,10 @@ class Callback final : public ceres::IterationCallback {
       r.mu = st_.mu;
       r.time_s = elapsed();
       if (o_.keep_trace) sum_.trace.push_back(r);
-      if (o_.progress) o_.progress(r);
+      if (o_.progress && o_.progress(r) == ProgressAction::Stop) {
+        caller_stop_ = true;
+        return ceres::SOLVER_TERMINATE_SUCCESSFULLY;  // the current iterate is kept
+      }
     }
     if (o_.time_limit_s > 0 && elapsed() > o_.time_limit_s) {
       time_hit_ = true;
@@ -206,6 +209,7 @@ class Callback final : public ceres::IterationCallback {
     return ceres::SOLVER_CONTINUE;
   }
   bool time_hit() const { return time_hit_; }
+  bool caller_stop() const { return caller_stop_; }
   double last_radius() const { return radius_; }
   double elapsed() const { return seconds_since(t0_); }
 
@@ -218,13 +222,21 @@ class Callback final : public ceres::IterationCallback {
   const BarrierState& st_;
   Clock::time_point t0_;
   std::vector<double> d_;
-  bool recorded_start_ = false, time_hit_ = false;
+  bool recorded_start_ = false, time_hit_ = false, caller_stop_ = false;
   double radius_ = 0;
 };
 
 class CeresBackend : public Backend {
  public:
   BackendInfo info() const override { return ceres_backend_info(); }
+  std::string validate(const SolverOptions& options) const override {
+    return refusal_of([&] {
+      std::vector<std::pair<std::string, std::string>> used;
+      const Config c = parse_config(nullptr, options, 0, used);
+      if (std::string why; !solver_options(c).IsValid(&why))
+        throw std::invalid_argument("ceres: options refused by Ceres: " + why);
+    });
+  }
 
   SolverSummary solve(const SphereProblem& problem, const Points& start, const SolverOptions& options) override {
     SolverSummary sum;
@@ -233,7 +245,7 @@ class CeresBackend : public Backend {
     const int n = problem.num_vertices(), m = problem.num_faces();
     if (start.rows() != n) throw std::invalid_argument("ceres: start has the wrong number of rows");
     sum.initial_objective = problem.objective(start.data());
-    const Config c = parse_config(problem, options, sum.initial_objective, sum.options_used);
+    const Config c = parse_config(&problem, options, sum.initial_objective, sum.options_used);
     auto elapsed = [&] { return seconds_since(t0); };
 
     const Points X0 = normalized_rows(start);
@@ -290,25 +302,7 @@ class CeresBackend : public Backend {
     ValidIterateTracker tracker(problem);
     Callback cb(problem, options, sum, tracker, x, st, t0);
 
-    ceres::Solver::Options so;
-    so.minimizer_type = ceres::TRUST_REGION;
-    so.trust_region_strategy_type = c.strategy == "dogleg" ? ceres::DOGLEG : ceres::LEVENBERG_MARQUARDT;
-    so.dogleg_type = ceres::TRADITIONAL_DOGLEG;
-    if (c.linear_solver == "sparse_normal_cholesky") {
-      so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-      so.sparse_linear_algebra_library_type =
-          ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE) ? ceres::SUITE_SPARSE
-                                                                                : ceres::EIGEN_SPARSE;
-    } else {
-      so.linear_solver_type = ceres::CGNR;
-    }
-    so.function_tolerance = c.function_tolerance;
-    so.gradient_tolerance = c.gradient_tolerance;
-    so.parameter_tolerance = c.parameter_tolerance;
-    so.num_threads = c.num_threads > 0 ? c.num_threads : std::max(1u, std::thread::hardware_concurrency());
-    so.logging_type = ceres::SILENT;
-    so.minimizer_progress_to_stdout = false;
-    so.update_state_every_iteration = true;
+    ceres::Solver::Options so = solver_options(c);
     so.callbacks.push_back(&cb);
     sum.options_used.emplace_back("sparse_linear_algebra_library",
                                   c.linear_solver == "sparse_normal_cholesky"
@@ -316,7 +310,7 @@ class CeresBackend : public Backend {
                                       : "none");
     sum.options_used.emplace_back("num_threads_used", std::to_string(so.num_threads));
     // a combination of options that Ceres refuses (e.g. dogleg with cgnr) is a bad option, found
-    // before any work (check_backend_options), not a failed solve
+    // before any work (validate), not a failed solve
     if (std::string why; !so.IsValid(&why)) throw std::invalid_argument("ceres: options refused by Ceres: " + why);
 
     double mu = c.mu_init;
@@ -328,6 +322,7 @@ class CeresBackend : public Backend {
     for (;;) {
       const bool final_round = mu <= c.mu_final * (1 + 1e-12);
       st.mu = mu;
+      if (cb.caller_stop()) break;
       const int left = options.max_iterations - sum.iterations;
       if (left <= 0) {
         budget_hit = true;
@@ -341,8 +336,15 @@ class CeresBackend : public Backend {
       if (options.time_limit_s > 0) so.max_solver_time_in_seconds = std::max(0.0, options.time_limit_s - elapsed());
       x_round = x;
       ceres::Solver::Summary cs;
+      const int iterations_before = sum.iterations;
+      const double round_t0 = elapsed();
       ceres::Solve(so, &cp, &cs);
       ++rounds;
+      sum.phases.push_back({"round", sum.iterations - iterations_before, elapsed() - round_t0,
+                            {{"mu", mu}, {"restoration", below > 0 ? 1.0 : 0.0},
+                             {"residual_evaluations", double(cs.num_residual_evaluations)},
+                             {"jacobian_evaluations", double(cs.num_jacobian_evaluations)},
+                             {"final_cost", cs.final_cost}}});
       sum.objective_evaluations += cs.num_residual_evaluations;
       sum.jacobian_evaluations += cs.num_jacobian_evaluations;
       native = ceres::TerminationTypeToString(cs.termination_type);
@@ -353,6 +355,7 @@ class CeresBackend : public Backend {
         failed = true;
         break;
       }
+      if (cb.caller_stop()) break;
       if (cb.time_hit() || (cs.termination_type == ceres::NO_CONVERGENCE && options.time_limit_s > 0 &&
                             elapsed() >= options.time_limit_s))
         break;
@@ -387,10 +390,15 @@ class CeresBackend : public Backend {
     const bool time_hit = cb.time_hit() || (options.time_limit_s > 0 && elapsed() >= options.time_limit_s && !converged_last);
     if (failed) {
       sum.status = SolveStatus::Failed;
+    } else if (cb.caller_stop()) {
+      sum.status = SolveStatus::Stopped;
+      msg << "; stopped by the caller";
     } else if (time_hit) {
       sum.status = SolveStatus::TimeLimit;
+      sum.limit = SolveLimit::Time, sum.limit_value = options.time_limit_s;
     } else if (budget_hit) {
       sum.status = SolveStatus::IterationLimit;
+      sum.limit = SolveLimit::Iterations, sum.limit_value = options.max_iterations;
     } else {
       sum.status = at_eps ? SolveStatus::Converged : SolveStatus::Acceptable;
     }
@@ -413,14 +421,15 @@ class CeresBackend : public Backend {
   }
 
  private:
-  static Config parse_config(const SphereProblem& p, const SolverOptions& o, double f0,
+  // p == nullptr (validate): the options alone; mu_final "auto" is resolved with the problem only.
+  static Config parse_config(const SphereProblem* p, const SolverOptions& o, double f0,
                              std::vector<std::pair<std::string, std::string>>& used) {
     Config c;
     BackendOptionReader r("ceres", o.backend_options);
     r.record("constraint_mode", "barrier");
     c.mu_init = r.number("mu_init", c.mu_init, 1e-300, 1e10);
     const std::optional<double> mu_final = r.number_or_auto("mu_final", 1e-300, 1e10);
-    c.mu_final = std::min(c.mu_init, mu_final.value_or(o.tolerance * (1 + std::abs(f0)) / p.num_faces()));
+    c.mu_final = std::min(c.mu_init, mu_final.value_or(p ? o.tolerance * (1 + std::abs(f0)) / p->num_faces() : c.mu_init));
     r.record("mu_final", (mu_final ? "" : "auto=") + BackendOptionReader::format(c.mu_final));
     c.mu_factor = r.number("mu_factor", c.mu_factor, 1e-6, 0.99);
     c.threshold = r.number("threshold", c.threshold, 1e-12, 1e6);
@@ -436,15 +445,41 @@ class CeresBackend : public Backend {
     used.insert(used.end(), r.used().begin(), r.used().end());
     return c;
   }
+
+  // Ceres' options for c (without the callback).
+  static ceres::Solver::Options solver_options(const Config& c) {
+    ceres::Solver::Options so;
+    so.minimizer_type = ceres::TRUST_REGION;
+    so.trust_region_strategy_type = c.strategy == "dogleg" ? ceres::DOGLEG : ceres::LEVENBERG_MARQUARDT;
+    so.dogleg_type = ceres::TRADITIONAL_DOGLEG;
+    if (c.linear_solver == "sparse_normal_cholesky") {
+      so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+      so.sparse_linear_algebra_library_type =
+          ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE) ? ceres::SUITE_SPARSE
+                                                                                : ceres::EIGEN_SPARSE;
+    } else {
+      so.linear_solver_type = ceres::CGNR;
+    }
+    so.function_tolerance = c.function_tolerance;
+    so.gradient_tolerance = c.gradient_tolerance;
+    so.parameter_tolerance = c.parameter_tolerance;
+    so.num_threads = c.num_threads > 0 ? c.num_threads : std::max(1u, std::thread::hardware_concurrency());
+    so.logging_type = ceres::SILENT;
+    so.minimizer_progress_to_stdout = false;
+    so.update_state_every_iteration = true;
+    return so;
+  }
 };
 
 }  // namespace
 
 BackendInfo ceres_backend_info() {
-  return {"ceres",
+  BackendInfo i{"ceres",
           "Ceres trust region (dogleg, sparse normal Cholesky): vertices on SphereManifold<3>, per-face barrier residuals "
           "that reject steps crossing det = eps (accepted iterates keep every det > 0), continuation on mu",
           false, true, false, false};
+  i.version = CERES_VERSION_STRING;
+  return i;
 }
 
 std::unique_ptr<Backend> make_ceres_backend() { return std::make_unique<CeresBackend>(); }

@@ -14,6 +14,7 @@
 #include <IpIpoptApplication.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
+#include <IpoptConfig.h>
 
 #include <cctype>
 #include <cerrno>
@@ -175,7 +176,10 @@ class SphereTNLP : public Ipopt::TNLP {
     r.mu = mu;
     r.time_s = std::chrono::duration<double>(Clock::now() - t0_).count();
     if (opt_.keep_trace) sum_.trace.push_back(r);
-    if (opt_.progress) opt_.progress(r);
+    if (opt_.progress && opt_.progress(r) == ProgressAction::Stop) {
+      caller_stop_ = true;
+      return false;  // Ipopt ends with User_Requested_Stop
+    }
     if (opt_.time_limit_s > 0 && r.time_s > opt_.time_limit_s) {
       time_limit_hit_ = true;
       return false;
@@ -204,6 +208,7 @@ class SphereTNLP : public Ipopt::TNLP {
   const std::vector<double>& final_x() const { return final_x_; }
   const ValidIterateTracker& tracker() const { return tracker_; }
   bool time_limit_hit() const { return time_limit_hit_; }
+  bool caller_stop() const { return caller_stop_; }
 
  private:
   const SphereProblem& p_;
@@ -213,12 +218,36 @@ class SphereTNLP : public Ipopt::TNLP {
   ValidIterateTracker tracker_;
   Clock::time_point t0_;
   std::vector<double> final_x_;
-  bool time_limit_hit_ = false;
+  bool time_limit_hit_ = false, caller_stop_ = false;
 };
+
+// Ipopt's refusal of the caller's options, checked against its registry and its own reader
+// (without a problem): "" when accepted.
+std::string refusal_of_options(Ipopt::IpoptApplication& app, const SolverOptions& options) {
+  return refusal_of([&] {
+    refuse_repeated_options("ipopt", options.backend_options);
+    std::ostringstream text;
+    for (const auto& kv : options.backend_options) {
+      check_ipopt_option(*app.RegOptions(), kv.first, kv.second);
+      text << kv.first << " " << kv.second << "\n";
+    }
+    text << "print_level 0\nsb yes\n";
+    std::istringstream in(text.str());
+    if (app.Initialize(in) != Ipopt::Solve_Succeeded) {
+      std::string keys;
+      for (const auto& kv : options.backend_options) keys += " " + kv.first + "=" + kv.second;
+      throw std::invalid_argument("ipopt: invalid option among:" + keys);
+    }
+  });
+}
 
 class IpoptBackend : public Backend {
  public:
   BackendInfo info() const override { return ipopt_backend_info(); }
+  std::string validate(const SolverOptions& options) const override {
+    Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+    return refusal_of_options(*app, options);
+  }
 
   SolverSummary solve(const SphereProblem& problem, const Points& start, const SolverOptions& options) override {
     SolverSummary sum;
@@ -248,8 +277,7 @@ class IpoptBackend : public Backend {
     for (const auto& kv : options.backend_options) opt_text << kv.first << " " << kv.second << "\n";
 
     Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
-    refuse_repeated_options("ipopt", options.backend_options);
-    for (const auto& kv : options.backend_options) check_ipopt_option(*app->RegOptions(), kv.first, kv.second);
+    if (const std::string why = refusal_of_options(*app, options); !why.empty()) throw std::invalid_argument(why);
     std::istringstream in(opt_text.str());
     Ipopt::ApplicationReturnStatus st = app->Initialize(in);
     if (st != Ipopt::Solve_Succeeded) {
@@ -273,7 +301,9 @@ class IpoptBackend : public Backend {
       case Ipopt::Maximum_Iterations_Exceeded: sum.status = SolveStatus::IterationLimit; break;
       case Ipopt::Maximum_CpuTime_Exceeded: sum.status = SolveStatus::TimeLimit; break;
       case Ipopt::User_Requested_Stop:
-        sum.status = nlp->time_limit_hit() ? SolveStatus::TimeLimit : SolveStatus::Failed;
+        sum.status = nlp->caller_stop()      ? SolveStatus::Stopped
+                     : nlp->time_limit_hit() ? SolveStatus::TimeLimit
+                                             : SolveStatus::Failed;
         break;
       case Ipopt::Infeasible_Problem_Detected: sum.status = SolveStatus::Infeasible; break;
       case Ipopt::Invalid_Option: {  // a combination Ipopt refuses only when it starts
@@ -284,6 +314,24 @@ class IpoptBackend : public Backend {
       default: sum.status = SolveStatus::Failed; break;
     }
     sum.message = std::string("Ipopt returned ") + sum.native_status;
+    if (sum.status == SolveStatus::Stopped) sum.message += " (stopped by the caller)";
+    // The limit in effect: a caller's max_iter / max_cpu_time replaces SolverOptions' own.
+    auto given = [&](const char* key) -> const std::string* {
+      for (const auto& kv : options.backend_options)
+        if (kv.first == key) return &kv.second;
+      return nullptr;
+    };
+    if (sum.status == SolveStatus::IterationLimit) {
+      sum.limit = SolveLimit::Iterations;
+      const std::string* v = given("max_iter");
+      sum.limit_option = v ? "max_iter" : "";
+      sum.limit_value = v ? std::strtod(v->c_str(), nullptr) : options.max_iterations;
+    } else if (sum.status == SolveStatus::TimeLimit) {
+      sum.limit = SolveLimit::Time;
+      const std::string* v = st == Ipopt::Maximum_CpuTime_Exceeded ? given("max_cpu_time") : nullptr;
+      sum.limit_option = v ? "max_cpu_time" : "";
+      sum.limit_value = v ? std::strtod(v->c_str(), nullptr) : options.time_limit_s;
+    }
     const auto& fx = nlp->final_x();
     finalize_end_state(problem, start, fx.empty() ? nullptr : fx.data(), &nlp->tracker(), options, sum);
     if (sum.end_state != EndState::FinalIterate)
@@ -304,8 +352,10 @@ class IpoptBackend : public Backend {
 }  // namespace
 
 BackendInfo ipopt_backend_info() {
-  return {"ipopt", "Ipopt interior point (MUMPS), exact Hessian; the paper's solver", true, true, true, false,
-          true, true};
+  BackendInfo i{"ipopt", "Ipopt interior point (MUMPS), exact Hessian; the paper's solver", true, true, true, false,
+                true, true};
+  i.version = IPOPT_VERSION;
+  return i;
 }
 
 std::unique_ptr<Backend> make_ipopt_backend() { return std::make_unique<IpoptBackend>(); }

@@ -318,6 +318,12 @@ class NewtonBackend : public Backend {
       : debug_(std::getenv("SM_NEWTON_DEBUG") != nullptr),
         inertia_(debug_ && std::getenv("SM_NEWTON_INERTIA") != nullptr) {}
   BackendInfo info() const override { return newton_backend_info(); }
+  std::string validate(const SolverOptions& options) const override {
+    return refusal_of([&] {
+      std::vector<std::pair<std::string, std::string>> used;
+      parse_options(options, used);
+    });
+  }
 
   SolverSummary solve(const SphereProblem& problem, const Points& start, const SolverOptions& options) override {
     SolverSummary sum;
@@ -447,6 +453,7 @@ class NewtonBackend : public Backend {
     bool stalled_at_final = false;
     std::string native = "newton_failed", why;
     SolveStatus status = SolveStatus::Failed;
+    bool caller_stop = false;  // the progress callback returned Stop
 
     auto record = [&](double msd) {
       IterationRecord r;
@@ -456,7 +463,7 @@ class NewtonBackend : public Backend {
       r.mu = mu;
       r.time_s = elapsed();
       if (options.keep_trace) sum.trace.push_back(r);
-      if (options.progress) options.progress(r);
+      if (options.progress && options.progress(r) == ProgressAction::Stop) caller_stop = true;
     };
     record(min_sdet);
 
@@ -688,6 +695,11 @@ class NewtonBackend : public Backend {
     };
 
     for (;;) {
+      if (caller_stop) {
+        native = "newton_stopped_by_caller";
+        status = SolveStatus::Stopped;
+        break;
+      }
       if (sum.iterations >= options.max_iterations) {
         native = "newton_iteration_limit";
         status = SolveStatus::IterationLimit;
@@ -946,6 +958,11 @@ class NewtonBackend : public Backend {
         phi = model.value(x.data(), mu, eps_w);
         ++sum.objective_evaluations, ++sum.constraint_evaluations;
       }
+      if (caller_stop && status != SolveStatus::Converged && status != SolveStatus::Acceptable) {
+        native = "newton_stopped_by_caller";
+        status = SolveStatus::Stopped;
+        break;
+      }
       if (sum.iterations >= options.max_iterations) {
         native = "newton_iteration_limit";
         status = SolveStatus::IterationLimit;
@@ -967,25 +984,35 @@ class NewtonBackend : public Backend {
     if (status == SolveStatus::Converged && kkt_stagnated) status = SolveStatus::Acceptable;
     sum.status = status;
     sum.native_status = native;
+    if (status == SolveStatus::IterationLimit) sum.limit = SolveLimit::Iterations, sum.limit_value = options.max_iterations;
+    if (status == SolveStatus::TimeLimit) sum.limit = SolveLimit::Time, sum.limit_value = options.time_limit_s;
+    // Typed figures per phase (what the message used to spell out).
+    sum.phases = {
+        {"barrier", outer, -1,
+         {{"final_mu", mu}, {"gap_bound", m * mu}, {"kkt_residual", kkt_res}, {"kkt_scale", kkt_scale},
+          {"kkt_extra_steps", double(kkt_extra)}, {"stalls", double(stalls)}, {"multiplier_clamps", double(z_clamped)},
+          {"extrapolation_trials", double(extrapolations)}}},
+        {"derivatives", sum.hessian_evaluations, t_deriv, {}},
+        {"assembly", exact_steps + projected_steps, t_asm,
+         {{"exact_hessian_steps", double(exact_steps)}, {"projected_hessian_steps", double(projected_steps)},
+          {"capped_face_blocks", double(capped_faces)}}},
+        {"factorization", factorizations, t_fact,
+         {{"retries", double(refactor)}, {"corrected_steps", double(corrected_steps)},
+          {"largest_delta", max_delta}, {"analyses", double(reduced_analyses)}, {"analysis_time_s", t_analysis}}},
+        {"reduced_solve", reduced_steps, -1,
+         {{"mean_strong_vertices", reduced_steps ? double(reduced_vertices) / reduced_steps : 0.0},
+          {"largest_threshold", reduced_thr_max}, {"cg_iterations", double(pcg_iterations)},
+          {"fallbacks", double(reduced_fallbacks)}}},
+        {"line_search", sum.iterations, t_ls, {}},
+    };
     std::ostringstream msg;
-    msg << native << ": " << sum.iterations << " Newton steps (linear solver " << solver_name << "), " << outer << " mu updates, final mu " << fmt(mu)
-        << ", gap bound m*mu = " << fmt(m * mu);
+    msg << native << ": " << sum.iterations << " Newton steps, linear solver " << solver_name << ", Hessian "
+        << opt.hessian << (opt.dual ? " (primal-dual)" : "");
     if (!why.empty()) msg << "; " << why;
-    msg << "; Hessian: " << opt.hessian << " " << exact_steps << " times (" << capped_faces
-        << " face blocks capped in all, " << corrected_steps << " steps with inertia correction, largest delta "
-        << fmt(max_delta) << " x the objective's curvature), projected " << projected_steps << " times; "
-        << factorizations << " factorizations (" << refactor << " retries with more regularization); reduced solves "
-        << reduced_steps << " (mean " << fmt(reduced_steps ? double(reduced_vertices) / reduced_steps : 0.0)
-        << " strong vertices, threshold up to " << fmt(reduced_thr_max) << " x sigma, " << reduced_analyses << " analyses in " << fmt(t_analysis) << " s, " << pcg_iterations << " CG iterations in all, "
-        << reduced_fallbacks << " fallbacks); " << extrapolations << " extrapolation trials";
-    if (opt.dual) msg << "; primal-dual Hessian, " << z_clamped << " multiplier clamps";
+    if (caller_stop) msg << "; stopped by the caller";
     if (stalls > 0) msg << "; stopped as stalled at the final mu (Phi fell by <= " << fmt(opt.stall_fraction)
                         << " x m mu over " << opt.stall_steps << " steps)";
-    if (kkt_res >= 0)
-      msg << "; KKT residual max|grad Phi_mu| " << fmt(kkt_res) << ", scale " << fmt(kkt_scale) << " (" << kkt_extra
-          << " extra steps at the final mu" << (kkt_stagnated ? ", stagnated above kkt_tol x tolerance" : "") << ")";
-    msg << "; time: derivatives " << fmt(t_deriv) << " s, assembly " << fmt(t_asm) << " s, factorization "
-        << fmt(t_fact) << " s, line search " << fmt(t_ls) << " s";
+    if (kkt_stagnated) msg << "; KKT residual stagnated above kkt_tol x tolerance";
     if (stalled_at_final) msg << "; the line search made no progress at the final mu";
     if (lowered)
       msg << "; the start had min scaled det " << fmt(start_min_sdet) << " <= eps_fraction " << fmt(eps)
@@ -1010,11 +1037,13 @@ class NewtonBackend : public Backend {
 }  // namespace
 
 BackendInfo newton_backend_info() {
-  return {"newton",
+  BackendInfo i{"newton",
           "native log-barrier Newton on the product of spheres (PSD-projected face Hessians far from the "
           "solution, then the exact Hessian with inertia correction; sparse Cholesky; line search that keeps "
           "every det > eps); every iterate a valid map",
           true, true, false, true};
+  i.version = SM_PROJECT_VERSION;
+  return i;
 }
 
 std::unique_ptr<Backend> make_newton_backend() { return std::make_unique<NewtonBackend>(); }

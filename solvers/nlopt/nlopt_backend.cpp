@@ -51,12 +51,18 @@
 //   search can stall at a start and then report FTOL_REACHED: reported Failed ("stalled") when
 //   the objective did not decrease and the start is certainly not a KKT point.
 //
-// Counting. NLopt exposes no iteration count, only evaluations: SolverSummary::iterations is the
-// number of objective evaluations (L-BFGS takes about one per iteration), max_iterations bounds
-// them (backend option max_evaluations overrides), and the trace has one record per evaluation
+// Counting. SolverSummary::iterations counts outer iterations, bounded by
+// SolverOptions::max_iterations: barrier, the rounds (each an L-BFGS minimisation at fixed mu; the
+// L-BFGS iterations inside, which NLopt does not count, are counted as the evaluations that lowered
+// the round's best value, the round's first point aside: SolverSummary::phases, one "round" each);
+// exact, the objective evaluations (NLopt exposes no AUGLAG / SLSQP iteration count; SLSQP takes
+// about one evaluation per iteration). Objective evaluations have their own budget,
+// max_evaluations (default "auto" = max(kMinEvaluations, kEvaluationsPerVertex * |V|)).
+// SolverSummary::limit says which ended a solve. The trace has one record per evaluation
 // (objective = the problem's objective at the evaluated point, normalised for barrier;
-// constraint_violation in the problem's scaled units). The budget is enforced in our callbacks
-// (AUGLAG hands its subsidiary optimizer "maxeval - used", and 0 there means unlimited).
+// constraint_violation in the problem's scaled units), and so has the progress callback; a Stop
+// from it is a forced stop (status Stopped). The budgets are enforced in our callbacks (AUGLAG
+// hands its subsidiary optimizer "maxeval - used", and 0 there means unlimited).
 //
 // Exceptions. nlopt::roundoff_limited, "nlopt failure" (std::runtime_error), forced stops and the
 // rest are caught and mapped to statuses; the best point seen is kept. A failure or roundoff stop
@@ -140,7 +146,7 @@ struct Config {
   double threshold = 1.0;
   double lo_fraction = 0.1;
   double round_ftol = 1e-8;   // intermediate rounds
-  double final_ftol = 1e-10;  // the round at mu_final
+  double final_ftol = 1e-8;  // the round at mu_final (1e-10 took 2-4x the evaluations: results/backends/nlopt_defaults.md)
   double gtol = 0;      // final-round gradient tolerance (default SolverOptions::tolerance)
   double centring = 1;  // intermediate rounds: gradient tolerance centring * mu
   int lbfgs_memory = 10;
@@ -151,18 +157,29 @@ struct Config {
   int slsqp_max_vertices = 200;
 };
 
-Config parse_config(const SphereProblem& p, const SolverOptions& o, double f0,
+// The default evaluation budget: kEvaluationsPerVertex * |V|, at least kMinEvaluations (measured:
+// results/backends/nlopt_defaults.md).
+constexpr long kEvaluationsPerVertex = 100, kMinEvaluations = 20000;
+
+// p == nullptr (validate): the options alone; what depends on the problem ("auto" values) is
+// resolved only with one.
+Config parse_config(const SphereProblem* p, const SolverOptions& o, double f0,
                     std::vector<std::pair<std::string, std::string>>& used) {
   Config c;
   BackendOptionReader r("nlopt", o.backend_options);
   c.algorithm = r.choice("algorithm", c.algorithm, {"barrier-lbfgs", "auglag-lbfgs", "slsqp"});
   const bool barrier = c.algorithm == "barrier-lbfgs";
   r.record("constraint_mode", barrier ? "barrier" : "exact");
-  c.max_evaluations = r.integer("max_evaluations", std::max(1, o.max_iterations), 1, 1000000000000L);
+  const std::optional<double> max_eval = r.number_or_auto("max_evaluations", 1, 1e12);
+  if (max_eval && *max_eval != std::floor(*max_eval))
+    throw std::invalid_argument("nlopt: option max_evaluations must be an integer");
+  c.max_evaluations = max_eval ? static_cast<long>(*max_eval)
+                               : std::max(kMinEvaluations, kEvaluationsPerVertex * (p ? p->num_vertices() : 0));
+  r.record("max_evaluations", (max_eval ? "" : "auto=") + std::to_string(c.max_evaluations));
   if (barrier) {
     c.mu_init = r.number("mu_init", c.mu_init, 1e-300, 1e10);
     const std::optional<double> mu_final = r.number_or_auto("mu_final", 1e-300, 1e10);
-    c.mu_final = std::min(c.mu_init, mu_final.value_or(o.tolerance * (1 + std::abs(f0)) / p.num_faces()));
+    c.mu_final = std::min(c.mu_init, mu_final.value_or(p ? o.tolerance * (1 + std::abs(f0)) / p->num_faces() : c.mu_init));
     r.record("mu_final", (mu_final ? "" : "auto=") + fmt(c.mu_final));
     c.mu_factor = r.number("mu_factor", c.mu_factor, 1e-6, 0.99);
     c.threshold = r.number("threshold", c.threshold, 1e-12, 1e6);
@@ -178,7 +195,7 @@ Config parse_config(const SphereProblem& p, const SolverOptions& o, double f0,
     // SLSQP keeps as its result the best point feasible within the tolerances; its iterates approach
     // the sphere slowly, and at 1e-8 it stalled at the start (measured), so it gets a looser one.
     c.sphere_tol = r.number("sphere_tol", c.algorithm == "slsqp" ? 1e-5 : 1e-8, 0, 1);
-    r.record("orientation_tol", 1e-2 * p.eps_fraction());
+    if (p) r.record("orientation_tol", 1e-2 * p->eps_fraction());
     c.max_dense_mib = r.number("max_dense_mib", c.max_dense_mib, 0, 1e9);
     if (c.algorithm == "slsqp")
       c.slsqp_max_vertices = static_cast<int>(r.integer("slsqp_max_vertices", c.slsqp_max_vertices, 0, 1000000000));
@@ -205,18 +222,29 @@ struct Run {
 
   Run(const SphereProblem& pr, const SolverOptions& op, SolverSummary& s)
       : p(pr), o(op), sum(s), tracker(pr), t0(Clock::now()) {}
-  long budget = 0;         // evaluations allowed
-  bool budget_hit = false;  // an evaluation past the budget was refused (forced stop)
+  long budget = 0;           // evaluations allowed
+  bool budget_hit = false;    // an evaluation past the budget was refused (forced stop)
+  bool iteration_hit = false;  // max_iterations iterations were made (forced stop)
+  bool caller_stop = false;    // the progress callback returned Stop (forced stop)
+  bool evaluations_are_iterations = true;  // exact formulations; barrier: rounds are its iterations
+  long inner_iterations = 0;  // barrier: L-BFGS iterations, all rounds
   // NLopt's own maxeval is not enough: AUGLAG hands its subsidiary optimizer "maxeval - used", and
-  // 0 there means "no limit". So every callback checks the budget itself.
+  // 0 there means "no limit". So every callback checks the budgets itself.
   void charge() {
-    if (sum.iterations >= budget) {
+    if (sum.objective_evaluations >= budget) {
       budget_hit = true;
       throw nlopt::forced_stop();
     }
-    ++sum.iterations;
+    if (evaluations_are_iterations) {
+      if (sum.iterations >= o.max_iterations) {
+        iteration_hit = true;
+        throw nlopt::forced_stop();
+      }
+      ++sum.iterations;
+    }
     ++sum.objective_evaluations;
   }
+  bool stopped_by_limit() const { return budget_hit || iteration_hit || caller_stop; }
   double elapsed() const { return seconds_since(t0); }
   void record(double f, double viol) {
     IterationRecord r;
@@ -226,7 +254,10 @@ struct Run {
     r.mu = mu;
     r.time_s = elapsed();
     if (o.keep_trace) sum.trace.push_back(r);
-    if (o.progress) o.progress(r);
+    if (o.progress && o.progress(r) == ProgressAction::Stop) {
+      caller_stop = true;
+      throw nlopt::forced_stop();  // NLopt returns its best point
+    }
   }
   double remaining_time() const { return o.time_limit_s > 0 ? o.time_limit_s - elapsed() : 0; }
 };
@@ -318,6 +349,9 @@ class BarrierObjective {
     run_.tracker.offer(v_.data());
     const bool improved = phi_total < best_phi_;
     if (improved) {
+      // an evaluation that lowered the round's best value (not its first point) is an L-BFGS
+      // iteration: NLopt exposes no iteration count
+      if (std::isfinite(best_phi_)) ++run_.inner_iterations;
       best_phi_ = phi_total;
       best_u_.assign(v_.begin(), v_.end());
     }
@@ -363,7 +397,7 @@ void solve_barrier(Run& run, const Config& c, std::vector<double>& x, bool start
 
   nlopt::result last = nlopt::SUCCESS;
   std::string last_what;
-  bool budget_hit = false, time_hit = false, final_failed = false, final_roundoff = false;
+  bool time_hit = false, final_failed = false, final_roundoff = false;
   int rounds = 0, restarts = 0, centred_rounds = 0;
   double mu = c.mu_init;
   for (;;) {
@@ -372,12 +406,20 @@ void solve_barrier(Run& run, const Config& c, std::vector<double>& x, bool start
     obj.begin_round(mu);
     obj.set_gradient_tolerance(final_round ? c.gtol : std::max(c.gtol, c.centring * mu));
     nlopt::result r = nlopt::SUCCESS;
+    // A round is one outer iteration (an L-BFGS minimisation at fixed mu).
+    if (sum.iterations >= run.o.max_iterations) {
+      run.iteration_hit = true;
+      break;
+    }
+    ++sum.iterations;
+    const long inner0 = run.inner_iterations, evaluations0 = sum.objective_evaluations;
+    const double t_round = run.elapsed();
+    int round_restarts = 0;
+    bool round_centred = false;
     for (int attempt = 0; attempt < 2; ++attempt) {
-      const long left = c.max_evaluations - sum.iterations;
-      if (left <= 0) {
-        budget_hit = true;
-        break;
-      }
+      const long left = c.max_evaluations - sum.objective_evaluations;
+      if (left <= 0) run.budget_hit = true;
+      if (run.stopped_by_limit()) break;
       if (run.o.time_limit_s > 0 && run.remaining_time() <= 0) {
         time_hit = true;
         break;
@@ -393,21 +435,29 @@ void solve_barrier(Run& run, const Config& c, std::vector<double>& x, bool start
       r = run_optimize(opt, x, fx, what);
       if (obj.has_best()) x = obj.best_u();  // the best point of the round (what NLopt returns too)
       normalise(x);
-      if (r == nlopt::FORCED_STOP && run.budget_hit) r = nlopt::MAXEVAL_REACHED;
       if (r == nlopt::FORCED_STOP && obj.centred()) {
         r = nlopt::SUCCESS;
         what = "gradient test";
         ++centred_rounds;
+        round_centred = true;
+      } else if (r == nlopt::FORCED_STOP && run.stopped_by_limit()) {
+        what.clear();
       }
+      if (r == nlopt::MAXEVAL_REACHED) run.budget_hit = true;
       last = r;
       last_what = what;
-      if (r == nlopt::MAXEVAL_REACHED) budget_hit = true;
       if (r == nlopt::MAXTIME_REACHED) time_hit = true;
       if (r != nlopt::FAILURE && r != nlopt::ROUNDOFF_LIMITED) break;
-      ++restarts;  // fresh L-BFGS memory from the best point once
+      ++restarts, ++round_restarts;  // fresh L-BFGS memory from the best point once
     }
     ++rounds;
-    if (budget_hit || time_hit || r == nlopt::OUT_OF_MEMORY || r == nlopt::INVALID_ARGS || r == nlopt::FORCED_STOP)
+    sum.phases.push_back({"round", run.inner_iterations - inner0, run.elapsed() - t_round,
+                          {{"mu", mu},
+                           {"evaluations", double(sum.objective_evaluations - evaluations0)},
+                           {"ended_by_gradient_test", round_centred ? 1.0 : 0.0},
+                           {"restarts", double(round_restarts)}}});
+    if (run.stopped_by_limit() || time_hit || r == nlopt::OUT_OF_MEMORY || r == nlopt::INVALID_ARGS ||
+        r == nlopt::FORCED_STOP)
       break;
     if (final_round) {
       final_failed = r == nlopt::FAILURE;
@@ -419,15 +469,20 @@ void solve_barrier(Run& run, const Config& c, std::vector<double>& x, bool start
 
   sum.native_status = last_what == "gradient test" ? "FORCED_STOP(gradient_test)" : result_name(last);
   std::ostringstream msg;
-  msg << "barrier L-BFGS: " << rounds << " rounds (" << centred_rounds << " ended by the gradient test), last mu "
-      << fmt(mu) << ", NLopt " << sum.native_status;
+  msg << "barrier L-BFGS: " << rounds << " rounds, NLopt " << sum.native_status;
   if (!last_what.empty() && last_what != "gradient test") msg << " (" << last_what << ")";
-  if (restarts) msg << ", " << restarts << " L-BFGS restarts after failure/roundoff";
-  if (budget_hit) {
+  if (run.caller_stop) {
+    sum.status = SolveStatus::Stopped;
+    msg << "; stopped by the caller";
+  } else if (run.iteration_hit) {
     sum.status = SolveStatus::IterationLimit;
-    msg << "; evaluation limit " << c.max_evaluations << " reached";
+    sum.limit = SolveLimit::Iterations, sum.limit_value = run.o.max_iterations;
+  } else if (run.budget_hit) {
+    sum.status = SolveStatus::IterationLimit;
+    sum.limit = SolveLimit::Evaluations, sum.limit_value = double(c.max_evaluations), sum.limit_option = "max_evaluations";
   } else if (time_hit) {
     sum.status = SolveStatus::TimeLimit;
+    sum.limit = SolveLimit::Time, sum.limit_value = run.o.time_limit_s;
   } else if (last == nlopt::OUT_OF_MEMORY || last == nlopt::INVALID_ARGS || last == nlopt::FORCED_STOP ||
              final_failed) {
     sum.status = SolveStatus::Failed;
@@ -569,7 +624,7 @@ void solve_exact(Run& run, const Config& c, std::vector<double>& x, bool start_v
     // a relative test alone never holds and L-BFGS ends in "nlopt failure".
     opt.set_ftol_rel(run.o.tolerance);
     opt.set_ftol_abs(1e-3 * run.o.tolerance * fscale);
-    const long left = c.max_evaluations - sum.iterations;
+    const long left = std::min<long>(c.max_evaluations - sum.objective_evaluations, run.o.max_iterations - sum.iterations);
     opt.set_maxeval(static_cast<int>(std::min<long>(std::max(1L, left), std::numeric_limits<int>::max())));
     if (run.o.time_limit_s > 0) opt.set_maxtime(std::max(1e-3, run.remaining_time()));
     if (!slsqp) {
@@ -581,7 +636,9 @@ void solve_exact(Run& run, const Config& c, std::vector<double>& x, bool start_v
     }
     what.clear();
     r = run_optimize(opt, x, fx, what);
-    if (r == nlopt::FORCED_STOP && run.budget_hit) r = nlopt::MAXEVAL_REACHED, what.clear();
+    if (r == nlopt::FORCED_STOP && run.stopped_by_limit()) what.clear();
+    if (r == nlopt::MAXEVAL_REACHED)  // maxeval is the smaller of the two budgets left
+      (sum.objective_evaluations >= c.max_evaluations ? run.budget_hit : run.iteration_hit) = true;
     // "nlopt failure" / roundoff (often at a point that is fine): restart once from the best valid
     // point evaluated, with fresh multipliers and quasi-Newton memory.
     if ((r != nlopt::FAILURE && r != nlopt::ROUNDOFF_LIMITED) || attempt >= 1) break;
@@ -598,10 +655,18 @@ void solve_exact(Run& run, const Config& c, std::vector<double>& x, bool start_v
   if (!what.empty()) msg << " (" << what << ")";
   if (restarts) msg << " after " << restarts << " restart(s) from the best valid point (failure/roundoff)";
   msg << ", constraint violation " << fmt(viol);
-  if (r == nlopt::MAXEVAL_REACHED) {
+  if (run.caller_stop) {
+    sum.status = SolveStatus::Stopped;
+    msg << "; stopped by the caller";
+  } else if (run.budget_hit && !run.iteration_hit) {
     sum.status = SolveStatus::IterationLimit;
+    sum.limit = SolveLimit::Evaluations, sum.limit_value = double(c.max_evaluations), sum.limit_option = "max_evaluations";
+  } else if (run.iteration_hit) {
+    sum.status = SolveStatus::IterationLimit;
+    sum.limit = SolveLimit::Iterations, sum.limit_value = run.o.max_iterations;
   } else if (r == nlopt::MAXTIME_REACHED) {
     sum.status = SolveStatus::TimeLimit;
+    sum.limit = SolveLimit::Time, sum.limit_value = run.o.time_limit_s;
   } else if (is_success(r)) {
     sum.status = feasible ? SolveStatus::Converged : SolveStatus::Failed;
     if (!feasible) msg << " above the tolerances: not converged";
@@ -650,6 +715,12 @@ void solve_exact(Run& run, const Config& c, std::vector<double>& x, bool start_v
 class NloptBackend : public Backend {
  public:
   BackendInfo info() const override { return nlopt_backend_info(); }
+  std::string validate(const SolverOptions& options) const override {
+    return refusal_of([&] {
+      std::vector<std::pair<std::string, std::string>> used;
+      parse_config(nullptr, options, 0, used);
+    });
+  }
 
   SolverSummary solve(const SphereProblem& problem, const Points& start, const SolverOptions& options) override {
     SolverSummary sum;
@@ -657,12 +728,13 @@ class NloptBackend : public Backend {
     const auto t0 = Clock::now();
     if (start.rows() != problem.num_vertices()) throw std::invalid_argument("nlopt: start has the wrong number of rows");
     sum.initial_objective = problem.objective(start.data());
-    const Config c = parse_config(problem, options, sum.initial_objective, sum.options_used);
+    const Config c = parse_config(&problem, options, sum.initial_objective, sum.options_used);
 
     const Points X0 = normalized_rows(start);
     const bool start_valid = certify_sphere_map(problem.faces(), X0, options.certificate).valid;
     Run run(problem, options, sum);
     run.budget = c.max_evaluations;
+    run.evaluations_are_iterations = c.algorithm != "barrier-lbfgs";
     std::vector<double> x(X0.data(), X0.data() + X0.size());
     if (c.algorithm == "barrier-lbfgs")
       solve_barrier(run, c, x, start_valid);
@@ -689,10 +761,15 @@ class NloptBackend : public Backend {
 }  // namespace
 
 BackendInfo nlopt_backend_info() {
-  return {"nlopt",
-          "NLopt: barrier L-BFGS on normalised vertices (default), AUGLAG(L-BFGS) or SLSQP on the exact problem "
-          "(dense, size-limited); option algorithm",
-          false, false, false, false};
+  BackendInfo i{"nlopt",
+                "NLopt: barrier L-BFGS on normalised vertices (default), AUGLAG(L-BFGS) or SLSQP on the exact problem "
+                "(dense, size-limited); option algorithm",
+                false, false, false, false};
+  int major = 0, minor = 0, bugfix = 0;
+  nlopt_version(&major, &minor, &bugfix);
+  i.version = std::to_string(major) + "." + std::to_string(minor) + "." + std::to_string(bugfix);
+  i.algorithms = {"barrier-lbfgs", "auglag-lbfgs", "slsqp"};
+  return i;
 }
 
 std::unique_ptr<Backend> make_nlopt_backend() { return std::make_unique<NloptBackend>(); }
