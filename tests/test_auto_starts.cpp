@@ -31,6 +31,7 @@ class StuckBackend : public Backend {
     i.name = "stuck";
     return i;
   }
+  std::string validate(const SolverOptions& options) const override { return inner_->validate(options); }
   SolverSummary solve(const SphereProblem& problem, const Points& start, const SolverOptions& options) override {
     ++calls;
     if (stuck_-- > 0) {

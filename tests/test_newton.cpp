@@ -297,13 +297,18 @@ TEST(Newton, PaperModeAndLinearFormGiveTheSameOptimum) {
   EXPECT_TRUE(sl.certificate.valid);
 }
 
-// Number after "key " in the back-end's message (-1 when absent).
-double message_number(const std::string& msg, const std::string& key) {
-  const auto at = msg.find(key + " ");
-  return at == std::string::npos ? -1 : std::atof(msg.c_str() + at + key.size() + 1);
+// A typed figure of the summary (SolverSummary::phases), NaN when absent; a phase's count, -1.
+double phase_figure(const SolverSummary& s, const std::string& phase, const std::string& key) {
+  for (const SolvePhase& ph : s.phases)
+    if (ph.name == phase)
+      for (const auto& [k, v] : ph.figures)
+        if (k == key) return v;
+  return std::nan("");
 }
-int message_count(const std::string& msg, const std::string& key) {
-  return static_cast<int>(message_number(msg, key));
+long phase_count(const SolverSummary& s, const std::string& phase) {
+  for (const SolvePhase& ph : s.phases)
+    if (ph.name == phase) return ph.count;
+  return -1;
 }
 
 // The reduced solve (Cholesky of the strongly coupled vertices only, conjugate gradients on the
@@ -319,8 +324,8 @@ TEST(Newton, ReducedSolveGivesTheSameIteratesAsTheFullFactorization) {
   const SolverSummary sf = b->solve(p, c.start, off);
   ASSERT_EQ(sr.status, SolveStatus::Converged) << sr.message;
   ASSERT_EQ(sf.status, SolveStatus::Converged) << sf.message;
-  EXPECT_GT(message_count(sr.message, "reduced solves"), 0) << sr.message;
-  EXPECT_EQ(message_count(sf.message, "reduced solves"), 0) << sf.message;
+  EXPECT_GT(phase_count(sr, "reduced_solve"), 0) << sr.message;
+  EXPECT_EQ(phase_count(sf, "reduced_solve"), 0) << sf.message;
   EXPECT_TRUE(sr.certificate.valid);
   EXPECT_NEAR(sr.final_objective, sf.final_objective, 1e-8 * std::abs(sf.final_objective));
   EXPECT_NEAR(sr.iterations, sf.iterations, 2);
@@ -346,10 +351,10 @@ TEST(Newton, ReducedSolveRaisesItsThresholdInsteadOfFactorizingEverything) {
   ASSERT_EQ(sa.status, SolveStatus::Converged) << sa.message;
   ASSERT_EQ(sf.status, SolveStatus::Converged) << sf.message;
   // with the fixed threshold the 5% cap sends (nearly) every step to the full factorization
-  const int fixed_reduced = message_count(sx.message, "reduced solves");
-  const int adaptive_reduced = message_count(sa.message, "reduced solves");
+  const long fixed_reduced = phase_count(sx, "reduced_solve");
+  const long adaptive_reduced = phase_count(sa, "reduced_solve");
   EXPECT_GT(adaptive_reduced, fixed_reduced) << sa.message << "\n" << sx.message;
-  EXPECT_GT(message_number(sa.message, "threshold up to"), 1.0) << sa.message;
+  EXPECT_GT(phase_figure(sa, "reduced_solve", "largest_threshold"), 1.0) << sa.message;
   EXPECT_TRUE(sa.certificate.valid);
   EXPECT_NEAR(sa.final_objective, sf.final_objective, 1e-6 * std::abs(sf.final_objective));
 }
@@ -460,10 +465,6 @@ TEST(Newton, TimeLimitIsReported) {
 }
 
 // Number after "key " in the message, as a double (NaN when absent).
-double message_value(const std::string& msg, const std::string& key) {
-  const auto at = msg.find(key + " ");
-  return at == std::string::npos ? std::nan("") : std::atof(msg.c_str() + at + key.size() + 1);
-}
 
 // KKT residual of the end point (the back-end stops only when it is <= kkt_tol x tolerance x
 // max(1, largest objective or barrier force)): the tangential gradient of the Lagrangian
@@ -496,7 +497,7 @@ TEST(Newton, FinalKktResidualIsSmall) {
     const SolverSummary s = create_backend("newton")->solve(p, c.start, o);
     ASSERT_EQ(s.status, SolveStatus::Converged) << s.message;
     ASSERT_EQ(s.end_state, EndState::FinalIterate);
-    const double mu = message_value(s.message, "final mu");
+    const double mu = phase_figure(s, "barrier", "final_mu");
     ASSERT_TRUE(mu > 0) << s.message;
     EXPECT_LE(p.num_faces() * mu, o.tolerance * (1 + std::abs(s.final_objective)));
     // scale: the objective's gradient at the start (O(1) per vertex far from the optimum)
@@ -505,7 +506,7 @@ TEST(Newton, FinalKktResidualIsSmall) {
     EXPECT_LT(scale, 10);  // forces O(1) here, so the bound below is close to absolute
     std::printf("  dual %s: KKT residual %.3e (objective gradient at the start %.3e), %d steps\n", dual, r, r0,
                 s.iterations);
-    EXPECT_NE(s.message.find("KKT residual"), std::string::npos) << s.message;
+    EXPECT_GE(phase_figure(s, "barrier", "kkt_residual"), 0) << "the KKT residual was measured";
     EXPECT_LE(r, o.tolerance * scale) << "residual " << r << ", objective gradient at the start " << r0 << "; " << s.message;
   }
 }
@@ -548,7 +549,7 @@ TEST(Newton, StepOptionsKeepTheOptimum) {
     EXPECT_TRUE(s.certificate.valid);
     EXPECT_NEAR(s.final_objective, s0.final_objective, 1e-6 * std::abs(s0.final_objective));
     if (kv.first == "projected_max_steps") {
-      EXPECT_LE(message_count(s.message, "projected"), 1) << s.message;
+      EXPECT_LE(phase_figure(s, "assembly", "projected_hessian_steps"), 1) << s.message;
     }
   }
   SolverOptions bad;

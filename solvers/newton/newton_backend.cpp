@@ -1006,8 +1006,8 @@ class NewtonBackend : public Backend {
         {"line_search", sum.iterations, t_ls, {}},
     };
     std::ostringstream msg;
-    msg << native << ": " << sum.iterations << " Newton steps, linear solver " << solver_name << ", Hessian "
-        << opt.hessian << (opt.dual ? " (primal-dual)" : "");
+    msg << native << ": " << sum.iterations << " Newton steps, linear solver " << solver_name << ", "
+        << (opt.dual ? "primal-dual Hessian" : "Hessian " + opt.hessian);
     if (!why.empty()) msg << "; " << why;
     if (caller_stop) msg << "; stopped by the caller";
     if (stalls > 0) msg << "; stopped as stalled at the final mu (Phi fell by <= " << fmt(opt.stall_fraction)
