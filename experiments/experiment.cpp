@@ -1096,7 +1096,8 @@ int merge(int argc, char** argv) {
   if (std::count(solvers.begin(), solvers.end(), "ipopt") && solvers.size() > 1) {
     o << "\n## Back-ends against ipopt\n\nEach cell: time_s (iterations and status; xS = ipopt's time / this time, "
          "given when both converged, >xS when only ipopt stopped at its limit; objective - ipopt's objective, when both "
-         "maps are valid). nlopt's iterations are objective evaluations.\n\n| model | V | init | constraints |";
+         "maps are valid). nlopt's iterations are objective evaluations in records made before 1cdd916 (issue 15), "
+         "its barrier rounds after.\n\n| model | V | init | constraints |";
     for (const auto& s : solvers) o << " " << s << " |";
     o << "\n|---|---:|---|---|";
     for (size_t k = 0; k < solvers.size(); ++k) o << "---|";
