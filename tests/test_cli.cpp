@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
 #include "revision.hpp"
@@ -56,9 +57,13 @@ TEST_F(Cli, ParamWritesCertifiedMapAndStats) {
   const nlohmann::json j = nlohmann::json::parse(in);
   for (const char* k : {"vertices", "faces", "constraints", "init", "solver", "iterations", "time_init_s", "time_solve_s",
                         "time_total_s", "objective", "valid", "flipped_faces", "min_det", "status", "solver_status",
-                        "solver_message", "solver_options", "identity", "end_state"})
+                        "solver_message", "solver_options", "identity", "end_state", "solver_version", "solver_brief",
+                        "limit", "phases"})
     EXPECT_TRUE(j.contains(k)) << k;
   EXPECT_EQ(j["valid"], true);
+  EXPECT_EQ(j["limit"]["kind"], "none");
+  EXPECT_FALSE(j["solver_version"].get<std::string>().empty());
+  EXPECT_FALSE(j["phases"].empty());
   EXPECT_EQ(j["flipped_faces"], 0);
   EXPECT_EQ(j["constraints"].get<int>(), j["vertices"].get<int>() + j["faces"].get<int>());
   EXPECT_EQ(j["solver"], "newton");  // the default back-end
@@ -69,6 +74,32 @@ TEST_F(Cli, ParamWritesCertifiedMapAndStats) {
   TriMesh in_mesh = read_mesh(p("bumpy.off")), out_mesh = read_mesh(p("s.obj"));
   EXPECT_EQ(in_mesh.F, out_mesh.F);
   EXPECT_EQ(in_mesh.V.rows(), out_mesh.V.rows());
+}
+
+// The limit that ended a solve, as the summary says it (no back-end named in the CLI): the
+// iteration budget, a back-end option that replaces it, nlopt's evaluation budget.
+TEST_F(Cli, TheLimitInEffectIsNamed) {
+  // a start far from the optimum that meets eps: the bumpy sphere's radial projection, rotated
+  const TriMesh bumpy = read_mesh(p("bumpy.off"));
+  TriMesh rotated = bumpy;
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.8, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  rotated.V = bumpy.V.rowwise().normalized() * R.transpose();  // star-shaped about the origin
+  write_mesh(p("rot.obj"), rotated);
+  const std::string from_rotated = "param " + p("bumpy.off") + " --start " + p("rot.obj");
+  EXPECT_EQ(run(from_rotated + " -o " + p("l.obj") + " --max-iter 2 --stats " + p("l.json")), 3) << out_;
+  EXPECT_NE(out_.find("did not converge (iteration_limit, newton_iteration_limit) at --max-iter 2;"), std::string::npos)
+      << out_;
+  std::ifstream in(p("l.json"));
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["limit"], nlohmann::json({{"kind", "iterations"}, {"value", 2}, {"option", ""}}));
+  EXPECT_NE(out_.find("solver " + j["solver_brief"].get<std::string>() + "  valid yes"), std::string::npos)
+      << "the CLI prints the brief report: " << out_;
+  EXPECT_EQ(run(from_rotated + " -o " + p("l.obj") + " --solver nlopt --solver-option max_evaluations=5"), 3) << out_;
+  EXPECT_NE(out_.find("at max_evaluations=5 (objective evaluations);"), std::string::npos) << out_;
+  EXPECT_EQ(run(from_rotated + " -o " + p("l.obj") + " --solver nlopt --max-iter 1"), 3) << out_;
+  EXPECT_NE(out_.find("at --max-iter 1;"), std::string::npos) << out_;
+  ASSERT_EQ(run("solvers"), 0);
+  EXPECT_NE(out_.find("algorithm=barrier-lbfgs|auglag-lbfgs|slsqp"), std::string::npos) << out_;
 }
 
 TEST_F(Cli, PaperConstraintsCountAndSolverNone) {
