@@ -20,30 +20,35 @@ bool local_frame(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const Eig
 }
 }  // namespace
 
-MapDistortion map_distortion(const TriMesh& mesh, const Points& sphere) {
+Eigen::MatrixX2d face_singular_values(const TriMesh& mesh, const Points& sphere) {
   if (sphere.rows() != mesh.num_vertices())
     throw std::invalid_argument("map_distortion: the map has " + std::to_string(sphere.rows()) + " rows, the mesh " +
                                 std::to_string(mesh.num_vertices()) + " vertices");
-  MapDistortion d;
-  const Eigen::VectorXd am = face_areas(mesh.V, mesh.F), as = face_areas(sphere, mesh.F);
-  const double total_m = am.sum(), total_s = as.sum();
-  if (!(total_m > 0) || !(total_s > 0)) {
-    d.degenerate_faces = mesh.num_faces();
-    return d;
-  }
+  Eigen::MatrixX2d sv = Eigen::MatrixX2d::Zero(mesh.num_faces(), 2);
+  const double total_m = face_areas(mesh.V, mesh.F).sum(), total_s = face_areas(sphere, mesh.F).sum();
+  if (!(total_m > 0) || !(total_s > 0)) return sv;
   const double scale = std::sqrt(total_s / total_m);  // mesh lengths x scale: equal total area
-  double w = 0, conf = 0, alog = 0, l2 = 0;
   for (int f = 0; f < mesh.num_faces(); ++f) {
     Eigen::Matrix2d P, Q;
     const auto v = [&](const Points& X, int k) { return Eigen::Vector3d(X.row(mesh.F(f, k)).transpose()); };
     if (!local_frame(scale * v(mesh.V, 0), scale * v(mesh.V, 1), scale * v(mesh.V, 2), P) ||
-        !local_frame(v(sphere, 0), v(sphere, 1), v(sphere, 2), Q)) {
-      ++d.degenerate_faces;
+        !local_frame(v(sphere, 0), v(sphere, 1), v(sphere, 2), Q))
       continue;
-    }
     const Eigen::Matrix2d J = Q * P.inverse();
     Eigen::JacobiSVD<Eigen::Matrix2d> svd(J);
-    const double s1 = svd.singularValues()[0], s2 = svd.singularValues()[1];
+    if (!(svd.singularValues()[1] > 0)) continue;
+    sv.row(f) = svd.singularValues().transpose();
+  }
+  return sv;
+}
+
+MapDistortion map_distortion(const TriMesh& mesh, const Points& sphere) {
+  const Eigen::MatrixX2d sv = face_singular_values(mesh, sphere);
+  MapDistortion d;
+  const Eigen::VectorXd am = face_areas(mesh.V, mesh.F);
+  double w = 0, conf = 0, alog = 0, l2 = 0;
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    const double s1 = sv(f, 0), s2 = sv(f, 1);
     if (!(s2 > 0)) {
       ++d.degenerate_faces;
       continue;

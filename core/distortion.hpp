@@ -23,4 +23,9 @@ struct MapDistortion {
 /// std::invalid_argument on a size mismatch.
 MapDistortion map_distortion(const TriMesh& mesh, const Points& sphere);
 
+/// Per face, the singular values (sigma1 >= sigma2) of the same linear maps as map_distortion
+/// (#F x 2); a degenerate face (left out by map_distortion) has (0, 0). For pictures coloured by
+/// distortion (sm_figures). Throws std::invalid_argument on a size mismatch.
+Eigen::MatrixX2d face_singular_values(const TriMesh& mesh, const Points& sphere);
+
 }  // namespace sm

@@ -42,3 +42,9 @@ target_compile_definitions(bench_features PRIVATE _USE_MATH_DEFINES)
 add_executable(sm_correspondence correspondence.cpp)
 target_link_libraries(sm_correspondence PRIVATE sm_experiment_common sm_pipeline CGAL::CGAL nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_definitions(sm_correspondence PRIVATE _USE_MATH_DEFINES)
+
+# The report's pictures (sphere maps coloured by distortion, feature regions and pairs), rendered by
+# the renderer's shared shader (render/).
+add_executable(sm_figures figures.cpp)
+target_link_libraries(sm_figures PRIVATE sm_pipeline sm_feature_stage sm_render sm_experiment_common CLI11::CLI11
+                      nlohmann_json::nlohmann_json)

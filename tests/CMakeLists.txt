@@ -107,3 +107,15 @@ endif()
 add_test(NAME gltf_validator COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/validate_morph_glb.sh $<TARGET_FILE:spheremorph>
          ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/gltf_validator_work)
 set_tests_properties(gltf_validator PROPERTIES LABELS browser SKIP_RETURN_CODE 77 TIMEOUT 300)
+
+# scripts/report.py (the report generator) on a fixture of records: tables with the paper's numbers
+# and ratios, a self-contained index.html (no external reference, every image inline).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME report_generator COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/test_report.py)
+  set_tests_properties(report_generator PROPERTIES LABELS unit TIMEOUT 120)
+endif()
+# The report in headless Chromium (label browser): opens offline, no console error, within 2 s.
+add_test(NAME report_page COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_report_page.sh ${CMAKE_SOURCE_DIR}
+         ${CMAKE_CURRENT_BINARY_DIR}/report_page_work)
+set_tests_properties(report_page PROPERTIES LABELS browser SKIP_RETURN_CODE 77 TIMEOUT 120)
