@@ -83,6 +83,34 @@ def count_vertices(path):
     return None
 
 
+def mesh_key(m):
+    """The mesh part of sm_experiment's run keys for a declared mesh (a string or an object)."""
+    f = m if isinstance(m, str) else m["file"]
+    stem = f if f.startswith("gen:") else Path(f).stem
+    t = 0 if isinstance(m, str) else m.get("target_vertices", 0)
+    k = f"{stem}-lod{t}" if t else stem
+    return re.sub(r"[^A-Za-z0-9_.-]", "-", k)
+
+
+def mesh_sizes(decl):
+    """{mesh key: |V| (the level of detail's, or the file's; None when unknown)} of a declaration."""
+    d = json.loads(Path(decl).read_text())
+    dd = Path(d.get("data_dir", "../shared/data/meshes"))
+    dd = dd if dd.is_absolute() else ROOT / dd
+    out = {}
+    for m in d["meshes"]:
+        f = m if isinstance(m, str) else m["file"]
+        t = 0 if isinstance(m, str) else m.get("target_vertices", 0)
+        if t:
+            out[mesh_key(m)] = t
+        elif f.startswith("gen:"):
+            level = int(f.split(":")[2])
+            out[mesh_key(m)] = 10 * 4 ** level + 2 if "tube" not in f else 3 * level * level
+        else:
+            out[mesh_key(m)] = count_vertices(dd / f)
+    return out
+
+
 def debian_meshes(work):
     """hand.off and cow.off from Debian's libcgal-demo (as scripts/demo.sh), or []."""
     tar = Path("/usr/share/doc/libcgal-dev/data.tar.gz")
@@ -125,7 +153,11 @@ def validity_declarations(work, quick):
              "data_dir": str(data_dir), "meshes": ms, "inits": inits, "solvers": solvers,
              "time_limit_s": VALIDITY_TIME_LIMIT_S}
         p = work / f"{name}.json"
-        p.write_text(json.dumps(d, indent=2) + "\n")
+        text = json.dumps(d, indent=2) + "\n"
+        if not p.exists() or p.read_text() != text:  # atomically: workflow jobs read it meanwhile
+            tmp = work / f".{name}.json.{os.getpid()}"
+            tmp.write_text(text)
+            os.replace(tmp, p)
         decls.append(p)
     return decls
 
@@ -261,6 +293,8 @@ class Reproduce:
         total = skipped = 0
         for stage, kind, spec, keys, rec_dir in jobs:
             figs = {f[0]: f for f in self.figures()} if kind == "figures" else {}
+            if self.a.keys:
+                keys = [k for k in keys if k in self.a.keys]
             for k in keys:
                 total += 1
                 rec = figs[k][1] if kind == "figures" else rec_dir / f"{k}.json"
@@ -355,17 +389,28 @@ def main():
     ap.add_argument("--report", default=str(ROOT / "report"), help="the report folder (default report/)")
     ap.add_argument("--stage", dest="stages", action="append", help="run only this stage (repeatable): table1, "
                     "table2, table3, comparison, scaling, validity, figures")
+    ap.add_argument("--key", dest="keys", action="append", help="run only the run of this key (repeatable; as "
+                    "--dry-run lists them): one workflow job (workflow/Snakefile)")
     ap.add_argument("--no-runs", action="store_true", help="only write the report from the records")
+    ap.add_argument("--no-report", action="store_true", help="only run; do not write the report")
     ap.add_argument("--dry-run", action="store_true", help="print what would run; run nothing")
     a = ap.parse_args()
     rc = 0
     if not a.no_runs:
         rc = Reproduce(a).run()
-        if a.dry_run:
+        if a.dry_run or a.no_report:
             return rc
     cmd = [sys.executable, str(ROOT / "scripts" / "report.py"), "--records", a.records, "--out", a.report]
     log("reproduce: " + " ".join(cmd))
     rrc = subprocess.run(cmd).returncode
+    # The standalone viewer page (the build's viewer template, which opens .glb files) beside it.
+    viewer = Path(a.build) / "viewer" / "viewer.html"
+    if rrc == 0 and viewer.is_file() and viewer.stat().st_size > 0:
+        tmp = Path(a.report) / ".viewer.html.part"
+        shutil.copyfile(viewer, tmp)
+        os.replace(tmp, Path(a.report) / "viewer.html")
+    elif rrc == 0:
+        log(f"reproduce: no {viewer} (the build has no viewer template: npm ci in viewer/); report/viewer.html not written")
     return rc or rrc
 
 
