@@ -33,7 +33,8 @@
 // run key (mesh, init, solver label, constraint mode, repeat), so sharded or repeated batches
 // write distinct files and merging is a union of folders. --shard I/N (0 <= I < N) runs the runs
 // whose matrix index is I modulo N. --only KEY (repeatable) runs only the runs of those keys (each
-// must be a run key of the matrix, as --list prints them): rerunning chosen rows of a table.
+// must be a run key of the matrix, as --list prints them): rerunning chosen rows of a table; only
+// the meshes of those runs are loaded (one workflow job per run loads one mesh).
 // --list prints the shard's run keys and runs nothing.
 // --skip-existing leaves runs whose record file already exists and is a record of the run
 // (resuming an interrupted batch); a file that is not (cut short, not JSON) is run again.
@@ -656,11 +657,13 @@ int run_declaration(int argc, char** argv) {
       throw MissingData(file + ": the data folder " + d.data_dir.string() +
                         " does not exist (set data_dir, or fetch the shared meshes)");
     probe_solver_options(d);
-    // Every mesh is checked (and decimated) before anything runs or is written.
+    // Every mesh is checked (and decimated) before anything runs or is written; with --only (a
+    // workflow's job per run) only the meshes of the chosen runs (--check: all of them).
     for (size_t m = 0; m < d.meshes.size(); ++m) {
+      const bool used = std::any_of(mine.begin(), mine.end(), [&](const RunSpec& r) { return r.mesh == m; });
+      if (!used && !only.empty() && !check) continue;
       PreparedMesh pm = prepare_mesh(d, d.meshes[m]);
-      if (std::any_of(mine.begin(), mine.end(), [&](const RunSpec& r) { return r.mesh == m; }))
-        meshes.emplace(m, std::move(pm));
+      if (used) meshes.emplace(m, std::move(pm));
     }
   } catch (const MissingData& e) {
     std::cerr << "sm_experiment: " << e.what() << "\n";

@@ -455,9 +455,6 @@ class Report:
         for (m, s, c), v in by.items():
             if "laplace" in v and "barycentric" in v and v["laplace"]["iterations"] > 0 and not v["barycentric"].get("started_from_invalid"):
                 rat[s].append(v["barycentric"]["iterations"] / v["laplace"]["iterations"])
-        pr = []
-        for r in self.param_recs("table1", "table2"):
-            p = r.get("paper") or {}
         pap = {}
         for r in self.param_recs("table1", "table2"):
             p = r.get("paper") or {}

@@ -130,6 +130,7 @@ def debian_meshes(work):
 
 def validity_declarations(work, quick):
     """The validity regression over every available mesh, as declarations written into work/."""
+    work.mkdir(parents=True, exist_ok=True)
     if SHARED.is_dir():
         data_dir = SHARED
         files = sorted(p.name for p in SHARED.iterdir() if p.suffix in MESH_EXT)
@@ -222,7 +223,8 @@ class Reproduce:
                 jobs.append(("table3", "pairs", TABLES / "table3.json", keys, self.records / "experiments" / "table3"))
                 continue
             if stage == "validity":
-                for decl in validity_declarations(self.work, q):
+                # --quick's declarations apart from the full run's (a run may be using those)
+                for decl in validity_declarations(self.work / "quick" if q else self.work, q):
                     name = json.loads(decl.read_text())["name"]
                     jobs.append((stage, "exp", decl, self.keys_of(decl), self.records / "experiments" / name))
                 continue
