@@ -268,9 +268,9 @@ def gnuplot_svg(series, title, ylabel, logy=True):
             dat = Path(td) / f"s{i}.dat"
             dat.write_text("".join(f"{x} {y}\n" for x, y in sorted(pts)))
             lbl = label.replace("'", "''")
-            plots.append(f"'{dat}' using 1:2 with linespoints pt {7 if filled else 6} ps 1.0 lw 1.2 "
-                         f"lc rgb '{colours[i // 2 % len(colours)]}' dt {1 if filled else 2} title '{lbl}'")
-        script = (f"set terminal svg size 760,430 dynamic font 'sans,11' noenhanced\nset output '{td}/out.svg'\n"
+            plots.append(f"'{dat}' using 1:2 with points pt {7 if filled else 6} ps 1.0 "
+                         f"lc rgb '{colours[i // 2 % len(colours)]}' title '{lbl}'")
+        script = (f"set terminal svg size 760,430 fixed font 'sans,11' noenhanced\nset output '{td}/out.svg'\n"
                   f"set logscale x\n{'set logscale y' if logy else ''}\nset grid\nset key outside right top\n"
                   f"set xlabel '|V|'\nset ylabel '{ylabel}'\nset title '{title.replace(chr(39), chr(39) * 2)}'\n"
                   "plot " + ", ".join(plots) + "\n")
@@ -550,7 +550,7 @@ class Report:
             if svg:
                 imgs.append(Image(name, svg.encode(), ""))
         if imgs:
-            self.doc.add(Figure(imgs, "Filled: converged; open, dashed: stopped at a limit with a valid map. Log-log."))
+            self.doc.add(Figure(imgs, "Filled: converged; open: stopped at a limit with a valid map. Log-log."))
         else:
             self.doc.add(Para("(No plot: gnuplot is not installed.)"))
 
