@@ -489,6 +489,21 @@ class Report:
                                    for k, s in ms.items()), "morph figures"])
         else:
             rows.append(["Merge under 2.5 s", "not measured", ""])
+        # 8. the barycentric start: valid? (Suzanne LOD1, Tables 1-2)
+        folded = [r for r in self.param_recs("table1", "table2") if r.get("started_from_invalid")]
+        stuck = [r for r in self.param_recs("table1", "table2") if r.get("status") == "invalid_start"
+                 and r["init_requested"] == "barycentric"]
+        if folded or stuck:
+            ex = stuck[0] if stuck else None
+            parts = [f"{r['model']} ({r['vertices']} V), {r['solver_label']}, {r['constraint_mode']}: {r['iterations']} "
+                     f"iterations from the folded start (paper {f((r.get('paper') or {}).get('iterations'), 'g')}), "
+                     f"{'certified valid' if r['valid'] else 'NOT valid'} at the end" for r in folded]
+            rows.append(["The barycentric start (Figure 1a) is a valid start",
+                         (f"Not always: ours folds {ex['model']} ({ex['vertices']} V; min det {ex['min_det']:.2g}), "
+                          "so a back-end that needs a valid start cannot run (`invalid_start`). " if ex else "") +
+                         ("Ipopt started from it as it is: " + "; ".join(parts) + ". So the paper's barycentric start "
+                          "need not have been a valid map, and its runs must have relied on Ipopt taking a folded one."
+                          if parts else ""), "Tables 1-2 (allow_invalid_start)"])
         allp = [r for rs in self.exps.values() for r in rs if "valid" in r and "vertices" in r]
         rows.append(["(ours) every map written is bijective",
                      f"{sum(1 for r in allp if r['valid'])} of {len(allp)} param records end on a map certified "
