@@ -662,6 +662,19 @@ class Report:
         if not dist and not ms:
             self.doc.add(Para("Not measured: no record under `results/figures/`."))
 
+    def cost(self):
+        """What each experiment's records took (the sum of their recorded times, not a wall time)."""
+        rows = []
+        for name in sorted(self.exps):
+            rs = self.exps[name]
+            t = sum(r.get("time_total_s", r.get("time_stage_s", 0)) or 0 for r in rs)
+            rows.append([name, len(rs), f"{t / 60:.1f}", sum(loaded(r) for r in rs)])
+        self.doc.add(Heading(2, "The records"))
+        self.doc.add(Para("Runs per experiment and the sum of their recorded times (initial map + solve; for Table 3 "
+                          "the feature stage), a lower bound of the wall time of rerunning them (mesh loading, "
+                          "decimation and the certificate come on top)."))
+        self.doc.add(Table(["experiment", "runs", "summed run time (min)", "at load > cores"], rows, "lrrr"))
+
     def build(self):
         if not self.exps:
             raise SystemExit(2)
@@ -673,6 +686,7 @@ class Report:
         self.scaling()
         self.validity()
         self.figures()
+        self.cost()
         return self.doc
 
 
