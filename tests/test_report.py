@@ -121,5 +121,40 @@ class ReportTest(unittest.TestCase):
         self.assertFalse((self.out / "index.html").exists())
 
 
+class ReproduceTest(unittest.TestCase):
+    """The driver's resume rule and plan helpers (scripts/reproduce.py), without running anything."""
+
+    def setUp(self):
+        sys.path.insert(0, str(ROOT / "scripts"))
+        import reproduce
+        self.R = reproduce
+        self.tmp = tempfile.TemporaryDirectory()
+        self.dir = Path(self.tmp.name)
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def test_only_a_whole_record_of_the_run_counts(self):
+        p = self.dir / "k.json"
+        full = json.dumps({"run_key": "fox-313__auto__newton__per-face__r0", "iterations": 3})
+        p.write_text(full)
+        self.assertTrue(self.R.usable_record(p, "fox-313__auto__newton__per-face__r0"))
+        self.assertFalse(self.R.usable_record(p, "fox-313__laplace__newton__per-face__r0"))  # another run's
+        p.write_text(full[: len(full) // 2])  # cut off mid-write
+        self.assertFalse(self.R.usable_record(p, "fox-313__auto__newton__per-face__r0"))
+        self.assertFalse(self.R.usable_record(self.dir / "missing.json", "x"))
+
+    def test_mesh_keys_and_sizes(self):
+        self.assertEqual(self.R.mesh_key("fox-313.off"), "fox-313")
+        self.assertEqual(self.R.mesh_key({"file": "suzanne-4502.obj", "target_vertices": 429}), "suzanne-4502-lod429")
+        self.assertEqual(self.R.mesh_key("gen:bumpy:3"), "gen-bumpy-3")
+        off = self.dir / "t.off"
+        off.write_text("OFF\n# a comment\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n")
+        self.assertEqual(self.R.count_vertices(off), 4)
+        obj = self.dir / "t.obj"
+        obj.write_text("v 0 0 0\nv 1 0 0\nvt 0 0\nv 0 1 0\nf 1 2 3\n")
+        self.assertEqual(self.R.count_vertices(obj), 3)
+
+
 if __name__ == "__main__":
     unittest.main()
