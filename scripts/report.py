@@ -356,8 +356,9 @@ class Report:
             t = r.get("times_s", {}).get("guided")
             rows.append([r["pair"], r.get("guided_mode", ""), r.get("num_pairs", ""), r["b"]["faces"],
                          s.get("constraints", "-"), it, f(t, ".4f"), p.get("FP", ""), p.get("F", ""), p.get("C", ""),
-                         p.get("iterations", ""), p.get("time_s", ""), f(ratio(t, p.get("time_s")), ".3g"),
-                         " -> ".join(f(res.get(k), ".3f") for k in ("before", "rotated", "after")),
+                         p.get("iterations", ""), p.get("time_s", ""),
+                         f(ratio(t, p.get("time_s")), ".3g") if r.get("enabled") else "",
+                         " -> ".join(f(res.get(k), ".3f") for k in ("before", "rotated", "after")) if r.get("enabled") else "",
                          ("" if r.get("enabled") else (r.get("note") or "skipped")) + (s.get("status", "") if s.get("status") not in (None, "converged") else ""),
                          load_cell(r)])
         self.doc.add(Para("|FP| feature pairs, F faces of B, |C| constraints, iterations and time of the guided "
@@ -437,7 +438,7 @@ class Report:
                     st = (pm[k].get("solve") or {}).get("status", "")
                     parts.append(f"{k}: paper {a:.3f}" + ("" if st == "converged" else f" ({st}: not converged)") +
                                  f" vs rotation {b:.3f}" + (f" (its rotation within {rd:.2g} rad of "
-                                 "the closed form)" if rd is not None else "") + (f", elastic {e:.3f}" if e is not None else ""))
+                                 "the closed form)" if rd is not None and st == "converged" else "") + (f", elastic {e:.3f}" if e is not None else ""))
             rows.append(["Eq. 13 (every edge's dot product kept) leaves room to move feature points",
                          "It does not: fixed edge lengths make the sphere rigid, so eqs. 12 + 13 can only rotate B's "
                          "map; where it converges, the paper-exact step ends where the closed-form best rotation "
