@@ -46,7 +46,7 @@ const char* kUsage =
     "  --skip-existing  leave runs whose record file exists and is a record of the run\n"
     "  --list           print the shard's run keys; run nothing\n"
     "  --list-json      load and check every mesh, then print the shard's runs as JSON (key, mesh, |V|, |F|,\n"
-    "                   solver, init, constraints, repeat; for experiments/workflow/); run nothing\n"
+    "                   solver, init, constraints, repeat; for workflow engines); run nothing\n"
     "  --check          check the declaration and load every mesh; run nothing\n"
     "  merge: union of the records under DIR..., one CSV row per run, Markdown tables;\n"
     "         --fit scaling exponents against |V|; --plot time vs |V| per solver (gnuplot PNG, with\n"

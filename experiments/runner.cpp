@@ -38,11 +38,14 @@ int run_matrix(const std::string& file, const RunOptions& options) {
       throw MissingData(file + ": the data folder " + d.data_dir.string() +
                         " does not exist (set data_dir, or fetch the shared meshes)");
     probe_solver_options(d);
-    // Every mesh is checked (and decimated) before anything runs or is written.
+    // Every mesh is checked (and decimated) before anything runs or is written; with --only (a
+    // workflow's job per run) only the meshes of the chosen runs (--check: all of them).
+    const bool check = options.mode == RunOptions::Mode::Check;
     for (size_t m = 0; m < d.meshes.size(); ++m) {
+      const bool used = std::any_of(mine.begin(), mine.end(), [&](const RunSpec& r) { return r.mesh == m; });
+      if (!used && !options.only.empty() && !check) continue;
       PreparedMesh pm = prepare_mesh(d, d.meshes[m]);
-      if (std::any_of(mine.begin(), mine.end(), [&](const RunSpec& r) { return r.mesh == m; }))
-        meshes.emplace(m, std::move(pm));
+      if (used) meshes.emplace(m, std::move(pm));
     }
   } catch (const MissingData& e) {
     std::cerr << "sm_experiment: " << e.what() << "\n";
@@ -55,7 +58,7 @@ int run_matrix(const std::string& file, const RunOptions& options) {
     std::cout << file << ": " << mine.size() << " run(s), every mesh loaded and checked\n";
     return 0;
   }
-  if (options.mode == RunOptions::Mode::ListJson) {  // what a workflow engine needs to schedule the runs (experiments/workflow/)
+  if (options.mode == RunOptions::Mode::ListJson) {  // what a workflow engine needs to schedule the runs
     json runs = json::array();
     for (const RunSpec& rs : mine) {
       const TriMesh& mesh = meshes.at(rs.mesh).lm.mesh;

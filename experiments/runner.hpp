@@ -9,7 +9,8 @@
 // run key (mesh, init, solver label, constraint mode, repeat), so sharded or repeated batches
 // write distinct files and merging is a union of folders. --shard I/N (0 <= I < N) runs the runs
 // whose matrix index is I modulo N. --only KEY (repeatable) runs only the runs of those keys (each
-// must be a run key of the matrix, as --list prints them): rerunning chosen rows of a table.
+// must be a run key of the matrix, as --list prints them): rerunning chosen rows of a table; only
+// the meshes of those runs are loaded (one workflow job per run loads one mesh).
 // --list prints the shard's run keys and runs nothing; --list-json loads the meshes and prints the
 // shard's runs with their sizes as one JSON object (the Snakemake workflow, experiments/workflow/,
 // schedules from it).

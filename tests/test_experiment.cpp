@@ -185,7 +185,7 @@ TEST_F(Runner, ShardsPartitionTheMatrix) {
   EXPECT_EQ(run(p("tiny.json") + " --list --shard x"), 1);
 }
 
-TEST_F(Runner, ListJsonGivesTheRunsWithTheirMeshSizes) {  // what experiments/workflow/ schedules from
+TEST_F(Runner, ListJsonGivesTheRunsWithTheirMeshSizes) {  // for workflow engines
   write("tiny.json", kTiny);
   ASSERT_EQ(run(p("tiny.json") + " --list"), 0) << out_;
   const std::vector<std::string> keys = listed();

@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # The experiment matrix on Snakemake, locally and through a one-host Slurm cluster (label cluster).
 #   test_workflow.sh SOURCE_DIR BUILD_DIR WORK_DIR
-# 1. `snakemake --cores 2` on experiments/tables/workflow_quick.json (generated meshes only):
-#    every record written, merged into a table.
+# 1. `snakemake -s workflow/Snakefile --cores 2 --config declarations=experiments/tables/
+#    workflow_quick.json` (generated meshes only): every record written, merged into a table.
 # 2. A Slurm cluster on this host (munged, slurmctld, slurmd in WORK_DIR, on private ports, as the
-#    current user): the same workflow with --profile experiments/workflow/slurm; the longest run
+#    current user): the same workflow with --profile workflow/slurm; the longest run
 #    (ipopt on the 10k-vertex bumpy sphere) is killed with scancel while it runs: Snakemake reports
 #    the failure, no record (not even half a one) is left for it, and a second invocation runs that
 #    job again and only that job; the records then equal the local run's (meshes, sizes,
@@ -28,13 +28,13 @@ work=$(cd "$work" && pwd)
 cd "$src"
 decl=experiments/tables/workflow_quick.json
 killed_key=gen-bumpy-5__laplace__ipopt__per-face__r0
-smk=(snakemake -s experiments/workflow/Snakefile --config "build=$build" "declarations=$decl")
+smk=(snakemake -s workflow/Snakefile --config "build=$build" "declarations=$decl")
 
 echo "== local: snakemake --cores 2"
-"${smk[@]}" "out=$work/local/rec" "tables=$work/local/tables" --cores 2 -q > "$work/local.log" 2>&1 ||
+"${smk[@]}" "records=$work/local" "tables=$work/local/tables" --cores 2 -q > "$work/local.log" 2>&1 ||
   { cat "$work/local.log"; echo "local workflow failed"; exit 1; }
 n_runs=$("$build/experiments/sm_experiment" "$decl" --list | wc -l)
-n_rec=$(ls "$work/local/rec/workflow_quick/"*.json | wc -l)
+n_rec=$(ls "$work/local/experiments/workflow_quick/"*.json | wc -l)
 [ "$n_rec" -eq "$n_runs" ] || { echo "local: $n_rec records for $n_runs runs"; exit 1; }
 grep -q "$killed_key" "$work/local/tables/workflow_quick.csv" || { echo "local: merged table lacks $killed_key"; exit 1; }
 
@@ -108,7 +108,7 @@ done
 [ "$st" = COMPLETED ] || start_failed "a probe job did not complete (state ${st:-unknown})"
 echo "slurm: node idle, probe job $probe completed"
 
-slurm_smk=("${smk[@]}" "out=$work/slurm_rec" "tables=$work/slurm_tables" --profile experiments/workflow/slurm)
+slurm_smk=("${smk[@]}" "records=$work/slurm_rec" "tables=$work/slurm_tables" --profile workflow/slurm)
 echo "== Slurm: the workflow, with $killed_key killed while it runs"
 "${slurm_smk[@]}" > "$work/slurm1.log" 2>&1 &
 SMK_PID=$!
@@ -132,7 +132,7 @@ if wait "$SMK_PID"; then
   cat "$work/slurm1.log"; echo "snakemake reported success although a job was killed"; exit 1
 fi
 SMK_PID=
-rec=$work/slurm_rec/workflow_quick
+rec=$work/slurm_rec/experiments/workflow_quick
 [ ! -e "$rec/$killed_key.json" ] || { echo "a record of the killed run was left: $rec/$killed_key.json"; exit 1; }
 ls "$rec" | grep -v '^logs$' | grep -v '\.json$' && { echo "stray files in $rec"; exit 1; }
 [ ! -e "$work/slurm_tables/workflow_quick.md" ] || { echo "merged although a run was missing"; exit 1; }
@@ -144,7 +144,7 @@ reran=$(grep -c "^rule run:" "$work/slurm2.log" || true)
 [ -f "$work/slurm_tables/workflow_quick.md" ] || { echo "no merged table after the second invocation"; exit 1; }
 
 echo "== records: Slurm against local"
-python3 - "$work/local/rec/workflow_quick" "$rec" <<'PY'
+python3 - "$work/local/experiments/workflow_quick" "$rec" <<'PY'
 import json, os, sys
 a, b = sys.argv[1], sys.argv[2]
 ka = sorted(f for f in os.listdir(a) if f.endswith(".json"))
