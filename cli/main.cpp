@@ -152,6 +152,8 @@ struct ParamArgs {
   std::string start;  // param --start FILE
   bool quiet = false;
   bool allow_invalid_start = false;
+  std::string objective = "paper";
+  double objective_lambda = kDefaultDistortionLambda;
 };
 
 // The parameterization request of the options shared by `param` and `morph`.
@@ -168,6 +170,10 @@ ParamRequest param_request(const ParamArgs& a) {
   req.solver_options.time_limit_s = a.time_limit;
   req.init_options.laplace_max_iterations = a.laplace_max_iter;
   req.allow_invalid_start = a.allow_invalid_start;
+  if (a.objective == "paper") req.objective = ObjectiveKind::Paper;
+  else if (a.objective == "distortion") req.objective = ObjectiveKind::Distortion;
+  else throw std::invalid_argument("--objective must be paper or distortion");
+  req.objective_lambda = a.objective_lambda;
   for (const auto& kv : a.ipopt_options) {
     auto eq = kv.find('=');
     if (eq == std::string::npos || eq == 0) throw std::invalid_argument("--ipopt-option expects KEY=VALUE, got '" + kv + "'");
@@ -188,6 +194,12 @@ void add_param_options(CLI::App* c, ParamArgs& pa) {
   c->add_option("--solver", pa.solver, "optimization back-end (see `spheremorph solvers`)")->capture_default_str();
   c->add_option("--constraints", pa.constraints, "per-face: one det >= eps per face; paper: three (the paper's |C|)")
       ->check(CLI::IsMember({"per-face", "paper"}))->capture_default_str();
+  c->add_option("--objective", pa.objective,
+                "paper: eq. 8, the paper's (default); distortion: the symmetric Dirichlet energy of the map + "
+                "lambda x eq. 8 (see docs/method.md)")
+      ->check(CLI::IsMember({"paper", "distortion"}))->capture_default_str();
+  c->add_option("--objective-lambda", pa.objective_lambda, "weight of eq. 8 in the distortion objective")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
   c->add_option("--eps", pa.eps, "orientation bound det >= eps as a fraction of the mean face's det 8*pi/|F|")
       ->check(CLI::Range(0.0, 0.9))->capture_default_str();
   c->add_option("--max-iter", pa.max_iter, "solver iteration limit")->check(CLI::PositiveNumber)->capture_default_str();
@@ -460,7 +472,8 @@ int main(int argc, char** argv) {
         std::cout << b.name << ": " << b.description << "\n    exact_hessian=" << b.exact_hessian
                   << " sparse=" << b.sparse << " sphere_as_constraints=" << b.handles_equalities
                   << " feasible_iterates=" << b.feasible_iterates << " edge_constraints=" << b.edge_constraints
-                  << " accepts_invalid_start=" << b.accepts_invalid_start << "\n";
+                  << " accepts_invalid_start=" << b.accepts_invalid_start
+                  << " distortion_objective=" << b.distortion_objective << "\n";
       return kOk;
     }
   } catch (const InputError& e) {

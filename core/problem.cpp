@@ -1,13 +1,16 @@
 #include "problem.hpp"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace sm {
 
 const char* to_string(ConstraintMode m) { return m == ConstraintMode::Paper ? "paper" : "per-face"; }
 const char* to_string(ObjectiveForm f) { return f == ObjectiveForm::Linear ? "linear" : "quadratic"; }
+const char* to_string(ObjectiveKind k) { return k == ObjectiveKind::Paper ? "paper" : "distortion"; }
 
 namespace {
 inline void cross(const double* a, const double* b, double* out) {
@@ -70,7 +73,7 @@ void SphereProblem::constraint_bounds(double* lower, double* upper, double infin
   }
 }
 
-double SphereProblem::objective(const double* x) const {
+double SphereProblem::paper_term(const double* x) const {
   double f = 0;
   const double* t = target_.data();
   if (form_ == ObjectiveForm::Linear) {
@@ -78,15 +81,124 @@ double SphereProblem::objective(const double* x) const {
   } else {
     for (int i = 0; i < 3 * n_; ++i) f += 0.5 * (x[i] - t[i]) * (x[i] - t[i]);
   }
+  return paper_weight_ * f;
+}
+
+void SphereProblem::paper_term_gradient(const double* x, double* grad) const {
+  const double* t = target_.data();
+  const double w = paper_weight_;
+  if (form_ == ObjectiveForm::Linear)
+    for (int i = 0; i < 3 * n_; ++i) grad[i] = -t[i] * w;
+  else
+    for (int i = 0; i < 3 * n_; ++i) grad[i] = (x[i] - t[i]) * w;
+}
+
+double SphereProblem::objective(const double* x) const {
+  double f = paper_term(x);
+  if (kind_ == ObjectiveKind::Distortion)
+    for (int k = 0; k < num_faces(); ++k) f += face_distortion(k, x);
   return f;
 }
 
 void SphereProblem::objective_gradient(const double* x, double* grad) const {
-  const double* t = target_.data();
-  if (form_ == ObjectiveForm::Linear)
-    for (int i = 0; i < 3 * n_; ++i) grad[i] = -t[i];
-  else
-    for (int i = 0; i < 3 * n_; ++i) grad[i] = x[i] - t[i];
+  paper_term_gradient(x, grad);
+  if (kind_ != ObjectiveKind::Distortion) return;
+  double g[9];
+  for (int k = 0; k < num_faces(); ++k) {
+    if (!std::isfinite(face_distortion(k, x, g))) continue;
+    for (int c = 0; c < 3; ++c)
+      for (int d = 0; d < 3; ++d) grad[3 * F_(k, c) + d] += g[3 * c + d];
+  }
+}
+
+void SphereProblem::set_distortion_objective(const Points& rest, double lambda) {
+  if (rest.rows() != n_)
+    throw std::invalid_argument("SphereProblem: " + std::to_string(rest.rows()) + " rest positions for " +
+                                std::to_string(n_) + " vertices");
+  if (!(lambda >= 0) || !std::isfinite(lambda))
+    throw std::invalid_argument("SphereProblem: the distortion objective's lambda must be a finite number >= 0");
+  const int m = num_faces();
+  std::vector<std::array<double, 7>> rd(static_cast<size_t>(m));
+  double total = 0;
+  for (int f = 0; f < m; ++f) {
+    const Eigen::Vector3d a = rest.row(F_(f, 0)), b = rest.row(F_(f, 1)), c = rest.row(F_(f, 2));
+    const Eigen::Vector3d e1 = b - a, e2 = c - a;
+    const double l1 = e1.norm(), area2 = e1.cross(e2).norm();
+    if (!(area2 > 0) || !std::isfinite(area2))
+      throw std::invalid_argument("SphereProblem: input face " + std::to_string(f) +
+                                  " has zero area; the distortion objective needs every face non-degenerate");
+    // face-local 2D coordinates: a = (0, 0), b = (l1, 0), c = (e2 . e1 / l1, area2 / l1)
+    const double bx = l1, cx = e2.dot(e1) / l1, cy = area2 / l1;
+    // Dm = [[bx, cx], [0, cy]] (columns b - a, c - a); J = [v_b - v_a, v_c - v_a] Dm^-1
+    const double i00 = 1 / bx, i01 = -cx / (bx * cy), i11 = 1 / cy;  // Dm^-1 = [[i00, i01], [0, i11]]
+    auto& r = rd[static_cast<size_t>(f)];
+    r[0] = 0.5 * area2;
+    r[3] = i00, r[4] = i01;  // w_b = row 0 of Dm^-1
+    r[5] = 0, r[6] = i11;    // w_c = row 1
+    r[1] = -(r[3] + r[5]), r[2] = -(r[4] + r[6]);
+    total += r[0];
+  }
+  // scale the mesh to total area 4 pi: areas x k, J x 1 / sqrt(k)
+  const double k = 4 * M_PI / total, sk = 1 / std::sqrt(k);
+  for (auto& r : rd) {
+    r[0] *= k;
+    for (int q = 1; q < 7; ++q) r[q] *= sk;
+  }
+  rest_ = std::move(rd);
+  kind_ = ObjectiveKind::Distortion;
+  lambda_ = lambda;
+  paper_weight_ = lambda * 4 * M_PI / n_;
+}
+
+double SphereProblem::face_distortion(int f, const double* x, double* g9, double* h81) const {
+  const auto& r = rest_[static_cast<size_t>(f)];
+  const double* v[3] = {x + 3 * F_(f, 0), x + 3 * F_(f, 1), x + 3 * F_(f, 2)};
+  const double w[3][2] = {{r[1], r[2]}, {r[3], r[4]}, {r[5], r[6]}};
+  double j[6];  // j1 = j[0..2], j2 = j[3..5]
+  for (int c = 0; c < 2; ++c)
+    for (int d = 0; d < 3; ++d) j[3 * c + d] = w[0][c] * v[0][d] + w[1][c] * v[1][d] + w[2][c] * v[2][d];
+  const double* j1 = j;
+  const double* j2 = j + 3;
+  const double a = j1[0] * j1[0] + j1[1] * j1[1] + j1[2] * j1[2];
+  const double b = j2[0] * j2[0] + j2[1] * j2[1] + j2[2] * j2[2];
+  const double cd = j1[0] * j2[0] + j1[1] * j2[1] + j1[2] * j2[2];
+  const double P = a + b, Q = a * b - cd * cd, A = r[0];
+  if (!(Q > 0)) return std::numeric_limits<double>::infinity();
+  const double value = A * P * (1 + 1 / Q);
+  if (!g9) return value;
+  Eigen::Matrix<double, 6, 1> dP, dQ;
+  for (int d = 0; d < 3; ++d) {
+    dP[d] = 2 * j1[d], dP[3 + d] = 2 * j2[d];
+    dQ[d] = 2 * b * j1[d] - 2 * cd * j2[d];
+    dQ[3 + d] = 2 * a * j2[d] - 2 * cd * j1[d];
+  }
+  const Eigen::Matrix<double, 6, 1> dE = A * ((1 + 1 / Q) * dP - (P / (Q * Q)) * dQ);
+  // x -> J: dJ[3c + d] / dx[3k + d] = w[k][c]
+  for (int k = 0; k < 3; ++k)
+    for (int d = 0; d < 3; ++d) g9[3 * k + d] = w[k][0] * dE[d] + w[k][1] * dE[3 + d];
+  if (!h81) return value;
+  Eigen::Matrix<double, 6, 6> d2Q;
+  const Eigen::Map<const Eigen::Vector3d> J1(j1), J2(j2);
+  const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
+  d2Q.block<3, 3>(0, 0) = 2 * b * I - 2 * J2 * J2.transpose();
+  d2Q.block<3, 3>(3, 3) = 2 * a * I - 2 * J1 * J1.transpose();
+  d2Q.block<3, 3>(0, 3) = 4 * J1 * J2.transpose() - 2 * J2 * J1.transpose() - 2 * cd * I;
+  d2Q.block<3, 3>(3, 0) = d2Q.block<3, 3>(0, 3).transpose();
+  Eigen::Matrix<double, 6, 6> d2E = (2 * (1 + 1 / Q)) * Eigen::Matrix<double, 6, 6>::Identity();
+  d2E -= (dP * dQ.transpose() + dQ * dP.transpose()) / (Q * Q);
+  d2E -= (P / (Q * Q)) * d2Q;
+  d2E += (2 * P / (Q * Q * Q)) * dQ * dQ.transpose();
+  d2E *= A;
+  for (int k = 0; k < 3; ++k)
+    for (int l = 0; l < 3; ++l)
+      for (int d = 0; d < 3; ++d)
+        for (int e = 0; e < 3; ++e) {
+          double h = 0;
+          for (int c = 0; c < 2; ++c)
+            for (int c2 = 0; c2 < 2; ++c2) h += w[k][c] * w[l][c2] * d2E(3 * c + d, 3 * c2 + e);
+          h81[9 * (3 * k + d) + 3 * l + e] = h;
+        }
+  return value;
 }
 
 void SphereProblem::face_dets(const double* x, double* dets) const {
@@ -167,10 +279,17 @@ void SphereProblem::hessian_structure(int* rows, int* cols) const {
   if (has_edge_constraints())
     for (const auto& e : edges_)
       for (int d = 0; d < 3; ++d) rows[k] = 3 * e[0] + d, cols[k++] = 3 * e[1] + d;
+  if (kind_ == ObjectiveKind::Distortion) {
+    static constexpr int VR[3] = {1, 2, 2}, VC[3] = {0, 0, 1};
+    for (int i = 0; i < n_; ++i)
+      for (int q = 0; q < 3; ++q) rows[k] = 3 * i + VR[q], cols[k++] = 3 * i + VC[q];
+    for (const auto& e : edges_)
+      for (int d = 0; d < 3; ++d) rows[k] = 3 * e[0] + d, cols[k++] = 3 * e[1] + d;
+  }
 }
 
 void SphereProblem::hessian_values(const double* x, double sigma, const double* lambda, double* values) const {
-  const double hf = form_ == ObjectiveForm::Quadratic ? sigma : 0.0;  // Hf = I or 0
+  const double hf = form_ == ObjectiveForm::Quadratic ? sigma * paper_weight_ : 0.0;  // Hf = I or 0
   for (int i = 0; i < n_; ++i) values[3 * i] = values[3 * i + 1] = values[3 * i + 2] = hf + 2.0 * lambda[i];
   double* off = values + 3 * n_;
   std::fill(off, off + 6 * edges_.size(), 0.0);
@@ -200,6 +319,37 @@ void SphereProblem::hessian_values(const double* x, double sigma, const double* 
     const double* le = lambda + n_ + num_orientation_constraints();
     double* diag = off + 6 * edges_.size();
     for (int e = 0; e < num_edge_constraints(); ++e) diag[3 * e] = diag[3 * e + 1] = diag[3 * e + 2] = le[e];
+  }
+  if (kind_ == ObjectiveKind::Distortion) {
+    // sigma x the faces' 9x9 Hessians, scattered into the vertex and edge blocks (the edge blocks'
+    // off-diagonal entries are the ones above, the rest is appended)
+    double* vo = off + (has_edge_constraints() ? 9 : 6) * edges_.size();  // vertex off-diagonals
+    double* ed = vo + 3 * n_;                                                 // edge diagonals
+    std::fill(vo, vo + 3 * n_ + 3 * edges_.size(), 0.0);
+    static constexpr int OFF[3][3] = {{-1, 0, 1}, {2, -1, 3}, {4, 5, -1}};  // (R, C) -> index of the 6
+    double g[9], h[81];
+    for (int f = 0; f < num_faces(); ++f) {
+      if (!std::isfinite(face_distortion(f, x, g, h))) continue;
+      for (int p = 0; p < 3; ++p) {
+        const int i = F_(f, p);
+        for (int d = 0; d < 3; ++d) {
+          values[3 * i + d] += sigma * h[9 * (3 * p + d) + 3 * p + d];
+          for (int e = 0; e < d; ++e) vo[3 * i + (d == 1 ? 0 : e + 1)] += sigma * h[9 * (3 * p + d) + 3 * p + e];
+        }
+        // the edge (F(f,p), F(f,p+1)): block (hi, lo)
+        const int q = (p + 1) % 3, ei = face_edge_[f][p];
+        const bool p_hi = face_edge_hi_first_[f][p];
+        const int ph = p_hi ? p : q, pl = p_hi ? q : p;
+        for (int R = 0; R < 3; ++R)
+          for (int C = 0; C < 3; ++C) {
+            const double v = sigma * h[9 * (3 * ph + R) + 3 * pl + C];
+            if (R == C)
+              ed[3 * ei + R] += v;
+            else
+              off[6 * ei + OFF[R][C]] += v;
+          }
+      }
+    }
   }
 }
 

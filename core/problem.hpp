@@ -39,6 +39,25 @@ const char* to_string(ConstraintMode m);
 enum class ObjectiveForm { Linear, Quadratic };
 const char* to_string(ObjectiveForm f);
 
+/// Which objective the problem minimises (the constraints are the same for both).
+///  - Paper: eq. 8 (in its ObjectiveForm), the default and the reference of Tables 1-3.
+///  - Distortion: a distortion energy of the piecewise-linear map surface -> sphere, elliptic and
+///    well conditioned: the symmetric Dirichlet energy of every face's affine map from its input
+///    triangle (the mesh scaled to total area 4 pi) to its chord triangle (v_a, v_b, v_c),
+///      E(x) = sum_f A_f (|J_f|^2 + |J_f^-1|^2) = sum_f A_f P_f (1 + 1 / Q_f),
+///      J_f = sum_k v_k w_k^T (3x2; w_k from the input triangle in face-local 2D coordinates),
+///      P_f = |j1|^2 + |j2|^2 = s1^2 + s2^2,  Q_f = det(J^T J) = |j1 x j2|^2 = s1^2 s2^2,
+///    (A_f: the scaled input area, sum 4 pi; E >= 16 pi, equality for an isometry), plus
+///    lambda x (4 pi / |V|) x eq. 8 (the paper's term, per unit area so that lambda means the
+///    same at every resolution; it keeps the map aligned with the central projection and fixes
+///    the rotation, to which E alone is blind). E is +infinity when a chord triangle degenerates
+///    (Q_f <= 0). Derivatives: dP = 2 J, dQ/dj1 = 2 |j2|^2 j1 - 2 (j1.j2) j2 (and symmetrically);
+///    the chain rule through J (linear in x) gives the 9-vector and 9x9 matrix of face_distortion.
+enum class ObjectiveKind { Paper, Distortion };
+const char* to_string(ObjectiveKind k);
+/// Default lambda of the distortion objective.
+constexpr double kDefaultDistortionLambda = 0.1;
+
 inline double det3(const double* a, const double* b, const double* c) {
   return a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2]) + a[2] * (b[0] * c[1] - b[1] * c[0]);
 }
@@ -74,6 +93,27 @@ class SphereProblem {
   std::vector<std::array<int, 2>> edges() const;
   ConstraintMode mode() const { return mode_; }
   ObjectiveForm objective_form() const { return form_; }
+
+  // --- Objective kind (see ObjectiveKind). The default is the paper's.
+  /// Switches to the distortion objective with rest = the input mesh's vertex positions (#V x 3,
+  /// the problem's vertex order) and the paper's term weighted by lambda >= 0. Throws
+  /// std::invalid_argument on a size mismatch, a negative / non-finite lambda or an input face of
+  /// zero area.
+  void set_distortion_objective(const Points& rest, double lambda);
+  ObjectiveKind objective_kind() const { return kind_; }
+  /// lambda of the distortion objective (0 for the paper's).
+  double distortion_lambda() const { return lambda_; }
+  /// The weight of eq. 8 in the objective: 1 (Paper) or lambda x 4 pi / |V| (Distortion).
+  double paper_weight() const { return paper_weight_; }
+  /// Distortion objective: face f's term A_f P_f (1 + 1 / Q_f) at x; with grad9 / hess81 non-null
+  /// also its gradient (9, corners a, b, c x 3) and Hessian (9x9, row-major) in x. +infinity (and
+  /// no derivatives) when Q_f <= 0.
+  double face_distortion(int f, const double* x, double* grad9 = nullptr, double* hess81 = nullptr) const;
+  /// The paper's term alone, times paper_weight(): value, gradient (3n) and its Hessian's constant
+  /// diagonal (0 for the linear form, paper_weight() for the quadratic one).
+  double paper_term(const double* x) const;
+  void paper_term_gradient(const double* x, double* grad) const;
+  double paper_term_curvature() const { return form_ == ObjectiveForm::Quadratic ? paper_weight_ : 0.0; }
   const Faces& faces() const { return F_; }
   const Points& target() const { return target_; }
 
@@ -99,9 +139,12 @@ class SphereProblem {
   // Hessian of the Lagrangian  sigma * Hf + sum_r lambda_r * H g_r  (Hf = 0), lower triangle
   // (row >= col) in triplet form: 3 diagonal entries per vertex and the 6 off-diagonal entries of
   // the skew 3x3 block of every edge; with edge rows also the 3 diagonal entries of every edge's
-  // block (d2 (v_i . v_j) / dv_i dv_j = I).
+  // block (d2 (v_i . v_j) / dv_i dv_j = I). The distortion objective (full 3x3 vertex and edge
+  // blocks) appends the 3 off-diagonal lower entries of every vertex block and the 3 diagonal
+  // entries of every edge block (again after the edge rows' ones: duplicate triplets sum).
   int hessian_nnz() const {
-    return 3 * n_ + (has_edge_constraints() ? 9 : 6) * static_cast<int>(edges_.size());
+    return 3 * n_ + (has_edge_constraints() ? 9 : 6) * static_cast<int>(edges_.size()) +
+           (kind_ == ObjectiveKind::Distortion ? 3 * n_ + 3 * static_cast<int>(edges_.size()) : 0);
   }
   void hessian_structure(int* rows, int* cols) const;
   void hessian_values(const double* x, double sigma, const double* lambda, double* values) const;
@@ -122,6 +165,9 @@ class SphereProblem {
   std::vector<std::array<int, 3>> face_edge_;
   std::vector<std::array<bool, 3>> face_edge_hi_first_;
   std::vector<double> edge_values_, edge_bands_;  // per edge (edges_ order), empty: no edge rows
+  ObjectiveKind kind_ = ObjectiveKind::Paper;
+  double lambda_ = 0, paper_weight_ = 1;
+  std::vector<std::array<double, 7>> rest_;  // Distortion: per face A_f, then w_a, w_b, w_c (2 each)
 };
 
 /// Default eps_fraction: eps = 1e-3 of the mean face's det.

@@ -105,6 +105,16 @@ void check_param_request(Backend& backend, const ParamRequest& req) {
                                 " back-end cannot start from a map that is not valid (it needs every det > 0 at its "
                                 "start); back-ends that can: " + (can.empty() ? "none in this build" : can));
   }
+  if (req.objective == ObjectiveKind::Distortion && !backend.info().distortion_objective) {
+    std::string can;
+    for (const auto& b : available_backends())
+      if (b.distortion_objective && b.name != "none") can += (can.empty() ? "" : ", ") + b.name;
+    throw std::invalid_argument("--objective distortion: the " + backend.info().name +
+                                " back-end does not solve the distortion objective; back-ends that do: " +
+                                (can.empty() ? "none in this build" : can));
+  }
+  if (!(req.objective_lambda >= 0) || !std::isfinite(req.objective_lambda))
+    throw std::invalid_argument("--objective-lambda must be a finite number >= 0");
 }
 
 ParamRun run_param(const TriMesh& mesh, const ParamRequest& req, Backend& backend) {
@@ -114,11 +124,24 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& req, Backend& backen
   run.centre = surface_centroid(mesh);
   run.target = central_projection(mesh, run.centre);
   SphereProblem problem(mesh.F, run.target, req.eps_fraction, req.constraints);
+  if (req.objective == ObjectiveKind::Distortion) {
+    try {
+      problem.set_distortion_objective(mesh.V, req.objective_lambda);
+    } catch (const std::invalid_argument& e) {  // a zero-area input face: the mesh, not the request
+      throw InputError(std::string("--objective distortion: ") + e.what());
+    }
+  }
   run.constraints = problem.num_constraints();
   run.eps = problem.eps();
 
   InitOptions init_options = req.init_options;
   init_options.laplace_min_det_fraction = req.eps_fraction;
+  init_options.level_objective = req.objective;
+  init_options.level_objective_lambda = req.objective_lambda;
+  // --objective distortion, --init auto: from kDistortionMultilevelVertices vertices on the
+  // multilevel start, whose levels solve the distortion objective too (coarse-to-fine).
+  const bool distortion_multilevel = req.objective == ObjectiveKind::Distortion && req.init == InitMethod::Auto &&
+                                     req.start.rows() == 0 && mesh.num_vertices() >= kDistortionMultilevelVertices;
   std::unique_ptr<AutoStarts> chain;
   if (req.start.rows() > 0) {
     if (req.start.rows() != mesh.num_vertices())
@@ -130,6 +153,10 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& req, Backend& backen
     run.init.success = run.init.certificate.valid;
     run.init.message = "start read from " + req.start_source +
                        (run.init.success ? "" : ": not a certified-valid map (" + run.init.certificate.report() + ")");
+  } else if (distortion_multilevel) {
+    run.init = compute_start(mesh, run.target, InitMethod::Multilevel, init_options, req.eps_fraction);
+    run.init.message = "auto (distortion objective, |V| >= " + std::to_string(kDistortionMultilevelVertices) +
+                       "): multilevel start with distortion level solves; " + run.init.message;
   } else if (req.init == InitMethod::Auto) {
     chain = std::make_unique<AutoStarts>(mesh, run.target, init_options, req.eps_fraction);
     chain->next();
@@ -268,6 +295,8 @@ nlohmann::json param_stats(const LoadedMesh& in, const std::string& input_path, 
   j["edges"] = in.topology.edges;
   j["constraints"] = run.constraints;
   j["constraint_mode"] = to_string(req.constraints);
+  j["objective_definition"] = {{"kind", to_string(req.objective)},
+                               {"lambda", req.objective == ObjectiveKind::Distortion ? req.objective_lambda : 0.0}};
   j["eps_fraction"] = req.eps_fraction;
   j["eps"] = run.eps;
   j["reoriented_faces"] = in.reoriented_faces;
@@ -318,6 +347,11 @@ nlohmann::json param_stats(const LoadedMesh& in, const std::string& input_path, 
   j["cover"] = s.certificate.cover;
   j["certificate"] = certificate_json(s.certificate);
   if (s.X.rows() == in.mesh.num_vertices() && run.valid) j["distortion"] = distortion_json(map_distortion(in.mesh, s.X));
+  if (s.X.rows() == in.mesh.num_vertices() && run.target.rows() == s.X.rows()) {
+    double f8 = 0;  // eq. 8 of the returned map, whatever the objective (comparable across objectives)
+    for (Eigen::Index i = 0; i < s.X.rows(); ++i) f8 += 1 - run.target.row(i).dot(s.X.row(i));
+    j["paper_objective"] = f8;
+  }
   j["status"] = to_string(s.status);
   j["end_state"] = to_string(s.end_state);
   j["solver_status"] = s.native_status;

@@ -28,7 +28,17 @@ struct ParamRequest {
   /// (std::invalid_argument, before any work). The end is certified as always: an invalid end is
   /// never a valid map.
   bool allow_invalid_start = false;
+  /// The objective (`--objective`): the paper's eq. 8 (default) or the distortion energy of the
+  /// map (SphereProblem::set_distortion_objective, the mesh's vertex positions as the rest shape)
+  /// with objective_lambda x the paper's term. Only for a back-end whose info says
+  /// distortion_objective, else the request is refused (std::invalid_argument, before any work).
+  ObjectiveKind objective = ObjectiveKind::Paper;
+  double objective_lambda = kDefaultDistortionLambda;
 };
+
+/// --objective distortion with --init auto: meshes with at least this many vertices start from the
+/// multilevel start whose levels solve the distortion objective (measured: results/objective).
+constexpr int kDistortionMultilevelVertices = 3000;
 
 /// A solve from a start that --init auto then left because the back-end could not leave it
 /// (stuck_at_start); the map itself is not kept.

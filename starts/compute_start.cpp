@@ -53,6 +53,7 @@ bool AutoStarts::next() {
       MultilevelOptions o;
       o.eps_fraction = eps_fraction_;
       o.coarse_init = init_;
+      o.objective = init_.level_objective, o.objective_lambda = init_.level_objective_lambda;
       // a small mesh would get its auto start back: refined from a quarter of its size instead,
       // as multilevel_init does when that start is unusable
       if (mesh_.num_vertices() <= 2 * o.coarse_vertices) o.coarse_vertices = std::max(4, mesh_.num_vertices() / 4);
@@ -126,6 +127,7 @@ InitResult compute_start(const TriMesh& mesh, const Points& target, InitMethod m
     MultilevelOptions o;
     o.eps_fraction = eps_fraction;
     o.coarse_init = init;
+    o.objective = init.level_objective, o.objective_lambda = init.level_objective_lambda;
     return multilevel_init(mesh, target, o);
   }
   if (method != InitMethod::Auto) return initial_map(mesh, target, method, init);

@@ -26,6 +26,7 @@
 
 #include "certificate.hpp"
 #include "mesh.hpp"
+#include "problem.hpp"
 
 namespace sm {
 
@@ -40,6 +41,10 @@ struct InitOptions {
   int laplace_extra_iterations = 20;  ///< at most this many smoothing steps after unfolding, taken
                                       ///< only while min det is below laplace_min_det_fraction
   double laplace_min_det_fraction = 1e-3;  ///< of the mean face's det 8 pi/|F| (the default eps)
+  /// The objective the multilevel start's level solves minimise (MultilevelOptions::objective):
+  /// sm::run_param sets it to the request's objective.
+  ObjectiveKind level_objective = ObjectiveKind::Paper;
+  double level_objective_lambda = kDefaultDistortionLambda;
 };
 
 struct InitResult {

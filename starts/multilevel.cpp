@@ -300,8 +300,10 @@ Points gather(const Points& X, const std::vector<int>& rows) {
 
 // Solves one level from start; returns the certified result or throws std::runtime_error.
 Points solve_level(Backend& backend, const Faces& F, const Points& target, const Points& start, double eps_fraction,
-                   double tolerance, int max_iterations, int& iterations, std::string& status) {
+                   double tolerance, int max_iterations, int& iterations, std::string& status,
+                   const MultilevelOptions& options, const Points& rest) {
   SphereProblem problem(F, target, eps_fraction);
+  if (options.objective == ObjectiveKind::Distortion) problem.set_distortion_objective(rest, options.objective_lambda);
   SolverOptions so;
   so.tolerance = tolerance;
   so.max_iterations = max_iterations;
@@ -380,7 +382,7 @@ InitResult multilevel_init(const TriMesh& mesh, const Points& target, const Mult
       std::string status;
       const double level_eps = options.eps_fraction * options.level_eps_factor;
       const Points Xc = solve_level(*backend, F, coarse_target_points, ci.X, level_eps, options.coarse_tolerance,
-                                    options.coarse_max_iterations, iterations, status);
+                                    options.coarse_max_iterations, iterations, status, options, coarse.V);
       for (size_t i = 0; i < verts.size(); ++i) P.row(verts[i]) = Xc.row(static_cast<Eigen::Index>(i));
       if (debug) print_level("coarse solved", F, Xc, coarse_target_points);
       msg << verts.size() << " V (" << to_string(ci.method) << " start, " << options.backend << " " << status << ")";
@@ -421,7 +423,7 @@ InitResult multilevel_init(const TriMesh& mesh, const Points& target, const Mult
         }
         if (pm.steps_left() > 0) {  // the input mesh itself is left to the caller's back-end
           Xl = solve_level(*backend, F, level_target, Xl, level_eps, options.level_tolerance,
-                           options.level_max_iterations, iterations, status);
+                           options.level_max_iterations, iterations, status, options, gather(mesh.V, verts));
           if (debug) print_level("solved", F, Xl, level_target);
         }
         for (size_t i = 0; i < verts.size(); ++i) P.row(verts[i]) = Xl.row(static_cast<Eigen::Index>(i));

@@ -60,6 +60,12 @@ struct MultilevelOptions {
   int repair_sweeps = 20;
   double repair_factor = 2.0;
   InitOptions coarse_init;         ///< options of the auto start of the coarsest mesh
+  /// The objective of the coarse and level solves: the paper's eq. 8, or the distortion energy
+  /// (SphereProblem::set_distortion_objective, each level's own vertex positions as the rest
+  /// shape, objective_lambda x eq. 8). The level's eps is the same fraction of its mean face's
+  /// det at every level, so the barrier's central path does not change with the resolution.
+  ObjectiveKind objective = ObjectiveKind::Paper;
+  double objective_lambda = kDefaultDistortionLambda;
 };
 
 /// Coarse-to-fine start for mesh (closed, manifold, genus 0, outward oriented) with targets

@@ -25,6 +25,8 @@ sm_unit_test(test_backend_options SOURCES test_backend_options.cpp LIBS sm_solve
 sm_unit_test(test_multilevel SOURCES test_multilevel.cpp LIBS sm_multilevel)
 # --init auto as a sequence of starts, walked on when the back-end cannot leave one (issue 17).
 sm_unit_test(test_auto_starts SOURCES test_auto_starts.cpp LIBS sm_pipeline)
+# The distortion objective (issue 17): newton's tangent derivatives, solves, refusals.
+sm_unit_test(test_objective SOURCES test_objective.cpp LIBS sm_pipeline sm_solvers)
 
 # The feature stage (paper Section 5): concavity, regions, region graph, matching, landmarks and
 # the feature-guided map, each step alone.

@@ -196,6 +196,35 @@ TEST_F(Cli, AllowInvalidStartOnlyWhereTheBackEndCanTakeIt) {
   EXPECT_NE(out_.find("accepts_invalid_start=0"), std::string::npos) << out_;
 }
 
+TEST_F(Cli, ObjectiveDistortion) {
+  ASSERT_EQ(run("param " + p("bumpy.off") + " -o " + p("d.obj") + " --objective distortion --stats " + p("d.json")), 0)
+      << out_;
+  EXPECT_EQ(run("check " + p("bumpy.off") + " " + p("d.obj")), 0) << out_;
+  {
+    std::ifstream in(p("d.json"));
+    const nlohmann::json j = nlohmann::json::parse(in);
+    EXPECT_EQ(j["objective_definition"]["kind"], "distortion");
+    EXPECT_EQ(j["objective_definition"]["lambda"].get<double>(), 0.1);
+    EXPECT_TRUE(j["succeeded"].get<bool>());
+    EXPECT_TRUE(j.contains("paper_objective"));
+  }
+  ASSERT_EQ(run("param " + p("bumpy.off") + " -o " + p("e.obj") + " --stats " + p("e.json")), 0) << out_;
+  {
+    std::ifstream in(p("e.json"));
+    const nlohmann::json j = nlohmann::json::parse(in);
+    EXPECT_EQ(j["objective_definition"]["kind"], "paper");
+  }
+  // a back-end without the capability refuses before any work; a bad name is a usage error
+  EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("f.obj") + " --objective distortion --solver ceres"), 1)
+      << out_;
+  EXPECT_NE(out_.find("does not solve the distortion objective"), std::string::npos) << out_;
+  EXPECT_FALSE(fs::exists(p("f.obj")));
+  EXPECT_NE(run("param " + p("bumpy.off") + " -o " + p("f.obj") + " --objective nonsense"), 0) << out_;
+  EXPECT_NE(run("param " + p("bumpy.off") + " -o " + p("f.obj") + " --objective-lambda -1"), 0) << out_;
+  ASSERT_EQ(run("solvers"), 0);
+  EXPECT_NE(out_.find("distortion_objective=1"), std::string::npos) << out_;
+}
+
 TEST_F(Cli, OutputThatIsTheInputIsRefused) {
   const auto before = fs::file_size(p("bumpy.off"));
   EXPECT_EQ(run("param " + p("bumpy.off") + " -o " + p("bumpy.off") + " --solver none"), 1) << out_;

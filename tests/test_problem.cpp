@@ -1,6 +1,9 @@
 // The common problem's derivatives against central finite differences, its layout and counts.
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
+
+#include <cmath>
 #include <random>
 
 #include "problem.hpp"
@@ -125,6 +128,91 @@ TEST(Problem, ObjectiveZeroAtTargetAndPaperRowsAgree) {
   // objective equals 1/2 sum |v - v0|^2 on the sphere
   const Points X = random_points(7, 6);
   EXPECT_NEAR(paper.objective(X.data()), 0.5 * (X - T).squaredNorm(), 1e-12);
+}
+
+// The distortion objective (symmetric Dirichlet of the chord triangles + lambda x eq. 8): its
+// gradient against differences of its value, the Lagrangian's Hessian (with the appended vertex
+// and edge entries) against differences of grad f + J^T lambda, in both objective forms.
+class DistortionDerivatives : public ::testing::TestWithParam<ObjectiveForm> {};
+
+TEST_P(DistortionDerivatives, MatchFiniteDifferences) {
+  const Faces F = test_faces();
+  const int n = 7;
+  SphereProblem p(F, random_points(n, 1), 1e-3, ConstraintMode::PerFace, GetParam());
+  std::mt19937 rr(11);
+  std::normal_distribution<double> N(0, 1);
+  Points rest = random_points(n, 7);
+  for (int i = 0; i < n; ++i) rest.row(i) *= 1 + 0.3 * N(rr);  // not a sphere
+  p.set_distortion_objective(rest, 0.7);
+  EXPECT_EQ(p.objective_kind(), ObjectiveKind::Distortion);
+  EXPECT_NEAR(p.paper_weight(), 0.7 * 4 * M_PI / n, 1e-15);
+  Points X = random_points(n, 2) * 1.1;
+  const int nx = p.num_variables(), m = p.num_constraints();
+  std::vector<double> x(X.data(), X.data() + nx);
+  const double f0 = p.objective(x.data());
+  ASSERT_TRUE(std::isfinite(f0));
+  const double h = 1e-6;
+  std::vector<double> g(nx);
+  p.objective_gradient(x.data(), g.data());
+  for (int j = 0; j < nx; ++j) {
+    auto xp = x, xm = x;
+    xp[j] += h, xm[j] -= h;
+    const double fd = (p.objective(xp.data()) - p.objective(xm.data())) / (2 * h);
+    EXPECT_NEAR(g[j], fd, 1e-6 * (1 + std::abs(fd))) << "gradient " << j;
+  }
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> U(-1, 1);
+  std::vector<double> lambda(m);
+  for (auto& l : lambda) l = U(rng);
+  const double sigma = 0.6;
+  std::vector<int> hr(p.hessian_nnz()), hc(p.hessian_nnz());
+  std::vector<double> hv(p.hessian_nnz());
+  p.hessian_structure(hr.data(), hc.data());
+  p.hessian_values(x.data(), sigma, lambda.data(), hv.data());
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(nx, nx);
+  for (int k = 0; k < p.hessian_nnz(); ++k) {
+    ASSERT_GE(hr[k], hc[k]) << "Hessian entries must be in the lower triangle";
+    H(hr[k], hc[k]) += hv[k];
+    if (hr[k] != hc[k]) H(hc[k], hr[k]) += hv[k];
+  }
+  std::vector<int> jr(p.jacobian_nnz()), jc(p.jacobian_nnz());
+  p.jacobian_structure(jr.data(), jc.data());
+  auto grad_lagrangian = [&](const std::vector<double>& xx) {
+    std::vector<double> v(p.jacobian_nnz()), gg(nx);
+    p.jacobian_values(xx.data(), v.data());
+    p.objective_gradient(xx.data(), gg.data());
+    Eigen::VectorXd gl = sigma * Eigen::Map<Eigen::VectorXd>(gg.data(), nx);
+    for (int k = 0; k < p.jacobian_nnz(); ++k) gl[jc[k]] += lambda[jr[k]] * v[k];
+    return gl;
+  };
+  for (int j = 0; j < nx; ++j) {
+    auto xp = x, xm = x;
+    xp[j] += h, xm[j] -= h;
+    Eigen::VectorXd col = (grad_lagrangian(xp) - grad_lagrangian(xm)) / (2 * h);
+    for (int i = 0; i < nx; ++i)
+      EXPECT_NEAR(H(i, j), col[i], 1e-5 * (1 + std::abs(col[i]))) << "H(" << i << "," << j << ")";
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(BothForms, DistortionDerivatives, ::testing::Values(ObjectiveForm::Linear, ObjectiveForm::Quadratic));
+
+TEST(Problem, DistortionIsMinimalForAnIsometry) {
+  // the rest mesh = the chord triangles themselves (scaled to area 4 pi): every face an isometry
+  // up to the common scale, E = 16 pi when that scale is 1
+  const Faces F = test_faces();
+  const Points X = random_points(7, 9);
+  SphereProblem p(F, X, 1e-3);
+  p.set_distortion_objective(X, 0.0);
+  double area = 0;
+  for (int f = 0; f < 10; ++f) {
+    const Eigen::Vector3d a = X.row(F(f, 0)), b = X.row(F(f, 1)), c = X.row(F(f, 2));
+    area += 0.5 * (b - a).cross(c - a).norm();
+  }
+  // J = I / sqrt(k), k = 4 pi / area: P = 2 / k, Q = 1 / k^2, E = sum A_f k (2 / k)(1 + k^2)
+  const double k = 4 * M_PI / area;
+  EXPECT_NEAR(p.objective(X.data()), 4 * M_PI * (2 / k) * (1 + k * k), 1e-9);
+  EXPECT_THROW(p.set_distortion_objective(X, -1.0), std::invalid_argument);
+  EXPECT_THROW(p.set_distortion_objective(Points(3, 3), 0.0), std::invalid_argument);
 }
 
 TEST(Problem, RejectsBadEps) {

@@ -24,7 +24,7 @@ namespace {
 class NoneBackend : public Backend {
  public:
   BackendInfo info() const override {
-    return {"none", "no optimization: the initial map is the result", false, false, false, true};
+    return {"none", "no optimization: the initial map is the result", false, false, false, true, false, false, true};
   }
   SolverSummary solve(const SphereProblem& problem, const Points& start, const SolverOptions& options) override {
     const auto t0 = std::chrono::steady_clock::now();
@@ -49,12 +49,16 @@ class CapabilityGuard : public Backend {
   explicit CapabilityGuard(std::unique_ptr<Backend> inner) : inner_(std::move(inner)), info_(inner_->info()) {}
   BackendInfo info() const override { return info_; }
   SolverSummary solve(const SphereProblem& problem, const Points& start, const SolverOptions& options) override {
-    if (!problem.has_edge_constraints() || info_.edge_constraints) return inner_->solve(problem, start, options);
+    const bool edges_ok = !problem.has_edge_constraints() || info_.edge_constraints;
+    const bool objective_ok = problem.objective_kind() == ObjectiveKind::Paper || info_.distortion_objective;
+    if (edges_ok && objective_ok) return inner_->solve(problem, start, options);
     SolverSummary s;
     s.backend = info_.name;
     s.status = SolveStatus::Failed;
     s.native_status = "unsupported_problem";
-    s.message = info_.name + " does not state edge constraints (eq. 13); use a back-end that does (ipopt)";
+    s.message = !edges_ok ? info_.name + " does not state edge constraints (eq. 13); use a back-end that does (ipopt)"
+                          : info_.name + " does not solve the distortion objective; use a back-end that does "
+                                         "(newton, ipopt)";
     s.initial_objective = s.solver_objective = problem.objective(start.data());
     finalize_end_state(problem, start, nullptr, nullptr, options, s);
     return s;

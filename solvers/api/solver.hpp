@@ -88,6 +88,9 @@ struct BackendInfo {
   /// ParamRequest::allow_invalid_start (`--allow-invalid-start`) and refuses the request for a
   /// back-end without it; the end is certified as always.
   bool accepts_invalid_start = false;
+  /// Solves the distortion objective (SphereProblem::objective_kind() == Distortion: the face
+  /// energies' Hessians as well as eq. 8's); others refuse such a problem.
+  bool distortion_objective = false;
 };
 
 class Backend {

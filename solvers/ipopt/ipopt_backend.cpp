@@ -305,7 +305,7 @@ class IpoptBackend : public Backend {
 
 BackendInfo ipopt_backend_info() {
   return {"ipopt", "Ipopt interior point (MUMPS), exact Hessian; the paper's solver", true, true, true, false,
-          true, true};
+          true, true, true};
 }
 
 std::unique_ptr<Backend> make_ipopt_backend() { return std::make_unique<IpoptBackend>(); }

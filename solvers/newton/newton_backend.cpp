@@ -477,7 +477,7 @@ class NewtonBackend : public Backend {
         hv[dp[0]] += hfv[i], hv[dp[2]] += hfv[i];
         sigma += std::abs(hfv[i]);
       }
-      return std::max(sigma / n, 1e-8);
+      return std::max(sigma / n + model.objective_curvature(), 1e-8);
     };
 
     auto factor = [&](const std::vector<double>& hfv, double& delta_last, double max_rel, double floor_rel) {
@@ -536,6 +536,9 @@ class NewtonBackend : public Backend {
     // then pcg_tol_final (the KKT test there needs the exact step: bunny-502 stagnated above it
     // with 1e-6 throughout).
     double pcg_tol_now = opt.pcg_tol;
+    // The distortion objective couples every face's vertices strongly (its curvature is the
+    // matrix's, not the barrier's), so the reduced solve has nothing to drop: full factorizations.
+    const bool reduce = opt.reduced_tol > 0 && problem.objective_kind() == ObjectiveKind::Paper;
     auto reduced_step = [&](const std::vector<double>& hfv, double& delta_last, Eigen::VectorXd& gvec,
                             double& lam2_out) -> bool {
       const auto tf = Clock::now();
@@ -735,7 +738,7 @@ class NewtonBackend : public Backend {
           for (int k = 0; k < ld.vectorD().size(); ++k) neg += ld.vectorD()[k] < 0, dmin = std::min(dmin, ld.vectorD()[k]);
           std::fprintf(stderr, "inertia: %d negative pivots of %d (most negative pivot %.3e)\n", neg, 2 * n, dmin);
         }
-        if (opt.reduced_tol > 0 && reduced_step(hf, delta_exact, g, lam2))
+        if (reduce && reduced_step(hf, delta_exact, g, lam2))
           ok = true, ++reduced_steps;
         else
           ok = factor(hf, delta_exact, opt.max_correction, 0) >= 0 && solve_step();
@@ -757,7 +760,7 @@ class NewtonBackend : public Backend {
         t_asm += std::chrono::duration<double>(Clock::now() - ta).count();
         // reduced solve first (reduced_projected), as for the exact Hessian: the projected matrix
         // is positive semidefinite face by face, so CG meets no negative curvature
-        if (opt.reduced_tol > 0 && opt.reduced_projected && reduced_step(hfp, delta_proj, g, lam2))
+        if (reduce && opt.reduced_projected && reduced_step(hfp, delta_proj, g, lam2))
           ok = true, ++reduced_steps;
         // not a descent direction though positive definite: numerically singular; more delta
         for (double floor = 0; !ok && floor <= 1e6; floor = floor == 0 ? 1e-6 : 100 * floor)
@@ -1014,7 +1017,7 @@ BackendInfo newton_backend_info() {
           "native log-barrier Newton on the product of spheres (PSD-projected face Hessians far from the "
           "solution, then the exact Hessian with inertia correction; sparse Cholesky; line search that keeps "
           "every det > eps); every iterate a valid map",
-          true, true, false, true};
+          true, true, false, true, false, false, true};
 }
 
 std::unique_ptr<Backend> make_newton_backend() { return std::make_unique<NewtonBackend>(); }

@@ -33,6 +33,8 @@ inline void chunk_range(int m, int c, int& lo, int& hi) {
 // (36); the Hessian block of -log D is G G^T / D^2 + K / D.
 constexpr int kFaceBlock = 1 + 6 + 36;
 constexpr int kG = 1, kK = 7;
+// Distortion objective, per face: the projected 6x6 block, the exact one, the tangent gradient.
+constexpr int kObjBlock = 36 + 36 + 6;
 
 }  // namespace
 
@@ -217,9 +219,16 @@ double BarrierModel::value(const double* y, double mu, double eps_w, double* f_o
 void BarrierModel::derivatives(const double* x, const double* E, double eps_w, bool project, double* gf, double* gb,
                                double* hf, double* hb) const {
   // Objective part: gradient E_i^T df_i, Hessian (d2f - v_i . df_i) I_2 (d2f = 1 or 0).
+  // With the distortion objective: this for the paper's term (paper_term_gradient, weighted),
+  // and the faces' energy below.
+  const bool distortion = p_.objective_kind() == ObjectiveKind::Distortion;
   std::vector<double> df(3 * n_);
-  p_.objective_gradient(x, df.data());
-  const double d2f = p_.objective_form() == ObjectiveForm::Quadratic ? 1.0 : 0.0;
+  if (distortion)
+    p_.paper_term_gradient(x, df.data());
+  else
+    p_.objective_gradient(x, df.data());
+  const double d2f = distortion ? p_.paper_term_curvature()
+                                : p_.objective_form() == ObjectiveForm::Quadratic ? 1.0 : 0.0;
   for (int i = 0; i < n_; ++i) {
     const double* g = df.data() + 3 * i;
     gf[2 * i] = dot(E + 6 * i, g);
@@ -227,9 +236,10 @@ void BarrierModel::derivatives(const double* x, const double* E, double eps_w, b
     const double h = d2f - dot(x + 3 * i, g);
     hf[i] = project ? std::max(h, 0.0) : h;
   }
+  const Faces& F = p_.faces();
+  if (distortion) objective_faces(x, E, gf);
 
   // Barrier part (mu = 1), face by face, in parallel into scratch_.
-  const Faces& F = p_.faces();
   scratch_.resize(static_cast<size_t>(m_) * kFaceBlock);
   double* S = scratch_.data();
   const double s = s_;
@@ -271,6 +281,58 @@ void BarrierModel::derivatives(const double* x, const double* E, double eps_w, b
 
   clipped_barrier_gradient(-std::numeric_limits<double>::infinity(), gb);  // no clipping: -sum G / c
   if (hb) assemble(project ? HessianMode::Projected : HessianMode::Exact, 1.0, nullptr, hb);
+}
+
+void BarrierModel::objective_faces(const double* x, const double* E, double* gf) const {
+  const Faces& F = p_.faces();
+  obj_.resize(static_cast<size_t>(m_) * kObjBlock);
+  double* O = obj_.data();
+  double part[kChunks];
+#pragma omp parallel for schedule(static) if (m_ >= kParallelFaces)
+  for (int c = 0; c < kChunks; ++c) {
+    int lo, hi;
+    chunk_range(m_, c, lo, hi);
+    double tr = 0;
+    double g9[9], h81[81];
+    for (int f = lo; f < hi; ++f) {
+      double* out = O + static_cast<size_t>(f) * kObjBlock;  // projected block, exact block, gradient
+      if (!std::isfinite(p_.face_distortion(f, x, g9, h81))) {  // not reached at a feasible point
+        std::fill(out, out + kObjBlock, 0.0);
+        continue;
+      }
+      const int iv[3] = {F(f, 0), F(f, 1), F(f, 2)};
+      Eigen::Matrix<double, 9, 6> Eb = Eigen::Matrix<double, 9, 6>::Zero();  // blockdiag(E_a, E_b, E_c)
+      for (int k = 0; k < 3; ++k)
+        for (int al = 0; al < 2; ++al)
+          for (int d = 0; d < 3; ++d) Eb(3 * k + d, 2 * k + al) = E[6 * iv[k] + 3 * al + d];
+      const Eigen::Map<const Eigen::Matrix<double, 9, 9, Eigen::RowMajor>> H9(h81);
+      const Eigen::Map<const Eigen::Matrix<double, 9, 1>> G9(g9);
+      Eigen::Matrix<double, 6, 6> M = Eb.transpose() * H9 * Eb;
+      for (int k = 0; k < 3; ++k) {
+        const double curv = dot(x + 3 * iv[k], g9 + 3 * k);  // the curvature term -(v . dh) I_2
+        M(2 * k, 2 * k) -= curv, M(2 * k + 1, 2 * k + 1) -= curv;
+      }
+      Eigen::Map<Eigen::Matrix<double, 6, 6>> Mo(out), Mx(out + 36);
+      Eigen::Map<Eigen::Matrix<double, 6, 1>> Go(out + 72);
+      Mx = M;
+      Eigen::LLT<Eigen::Matrix<double, 6, 6>> llt(M);
+      if (llt.info() != Eigen::Success) {
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(M);
+        M = es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).asDiagonal() * es.eigenvectors().transpose();
+      }
+      Mo = M;
+      Go.noalias() = Eb.transpose() * G9;
+      tr += M.trace();
+    }
+    part[c] = tr;
+  }
+  double tr = 0;
+  for (int c = 0; c < kChunks; ++c) tr += part[c];
+  obj_curv_ = tr / (2.0 * n_);
+  for (int f = 0; f < m_; ++f) {
+    const double* gq = O + static_cast<size_t>(f) * kObjBlock + 72;
+    for (int q = 0; q < 6; ++q) gf[2 * F(f, q / 2) + q % 2] += gq[q];
+  }
 }
 
 int BarrierModel::assemble(HessianMode mode, double mu, const double* cap, double* hb, const double* z) const {
@@ -316,6 +378,19 @@ int BarrierModel::assemble(HessianMode mode, double mu, const double* cap, doubl
     double v = 0;
     for (int k = gather_ptr_[q]; k < gather_ptr_[q + 1]; ++k) v += Bk[gather_src_[k]];
     hb[q] = v;
+  }
+  if (p_.objective_kind() == ObjectiveKind::Distortion) {  // + the energy's face blocks
+    // projected with the barrier's (Projected, Absolute), else exact
+    const double* O = obj_.data() + (mode == HessianMode::Projected || mode == HessianMode::Absolute ? 0 : 36);
+#pragma omp parallel for schedule(static) if (m_ >= kParallelFaces)
+    for (int q = 0; q < nz; ++q) {
+      double v = 0;
+      for (int k = gather_ptr_[q]; k < gather_ptr_[q + 1]; ++k) {
+        const int src = gather_src_[k];
+        v += O[static_cast<size_t>(src / 36) * kObjBlock + src % 36];
+      }
+      hb[q] += v;
+    }
   }
   return modified;
 }

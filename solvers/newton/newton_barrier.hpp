@@ -58,6 +58,19 @@ class BarrierModel {
   double value(const double* y, double mu, double eps_w, double* f_out = nullptr,
                double* min_sdet_out = nullptr) const;
 
+  /// The distortion objective (ObjectiveKind::Distortion): derivatives() also computes every
+  /// face's energy term in tangent coordinates, gradient E^T dh and Riemannian Hessian
+  /// E^T d2h E - diag(v_k . dh_k I_2), the latter always PSD-projected per face (6x6
+  /// eigen-decomposition, negative eigenvalues clamped; projected Newton on the energy) and kept
+  /// exact as well; gf holds the faces' gradients plus the paper's term's, hf the paper's term's
+  /// curvature only, and assemble() adds the energy's blocks to hb in every mode (they do not
+  /// scale with mu): the projected ones with the projected barrier (Projected, Absolute), the
+  /// exact ones otherwise (the exact phase then converges quadratically; its inertia correction
+  /// covers both).
+  /// objective_curvature(): the mean of those blocks' diagonal entries (0 for the paper's
+  /// objective), the unit of the inertia correction with hf.
+  double objective_curvature() const { return obj_curv_; }
+
   /// min over faces of s det_f(y).
   double min_scaled_det(const double* y) const;
 
@@ -132,6 +145,9 @@ class BarrierModel {
   std::vector<int> gather_ptr_, gather_src_;
   mutable std::vector<double> scratch_;  // per-face data (slack, gradient, K), filled in parallel
   mutable std::vector<double> blocks_;   // per-face Hessian blocks of assemble()
+  mutable std::vector<double> obj_;      // distortion: per face the projected and exact 6x6 blocks, gradient
+  mutable double obj_curv_ = 0;
+  void objective_faces(const double* x, const double* E, double* gf) const;
 };
 
 /// Smallest root in (0, t_cap] of q(t) = c0 + c1 t + c2 t^2 + c3 t^3 with c0 > 0, or t_cap when
