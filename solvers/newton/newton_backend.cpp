@@ -345,6 +345,7 @@ class NewtonBackend : public Backend {
 
     newton::BarrierModel model(problem);
     ValidIterateTracker tracker(problem);
+    const bool distortion = problem.objective_kind() == ObjectiveKind::Distortion;
     const double eps = problem.eps_fraction();
     const double tol = options.tolerance;
 
@@ -400,7 +401,14 @@ class NewtonBackend : public Backend {
     double mu;
     // The duality-gap test m * mu <= tolerance * (1 + |f|): mu has reached its final level.
     auto at_final_mu = [&] { return m * mu <= tol * (1 + std::abs(f)); };
-    if (opt.mu_auto) {
+    if (opt.mu_auto && distortion) {
+      // The distortion objective keeps every face from collapsing by itself (E -> infinity as a
+      // chord triangle degenerates); the barrier only guards det >= eps. Its share of Phi at the
+      // start, m mu_0, is 1% of the objective: balancing the gradients (below) put mu_0 at 2.35
+      // on frog-9555's multilevel start, 62 steps (most spent at large mu) against 22 with
+      // mu_0 = 1e-4 (results/objective/README.md).
+      mu = std::max(opt.mu_init_factor * 0.01 * std::abs(f) / m, 0.5 * mu_final(f));
+    } else if (opt.mu_auto) {
       // The barrier's gradient with every slack counted as at least eps_fraction: a thin start's
       // few near-degenerate faces (camel-9770: min scaled det 1e-15) would otherwise dominate
       // |grad B| and make mu_0 tiny (5e-8), leaving the objective in charge while those faces
@@ -538,7 +546,8 @@ class NewtonBackend : public Backend {
     double pcg_tol_now = opt.pcg_tol;
     // The distortion objective couples every face's vertices strongly (its curvature is the
     // matrix's, not the barrier's), so the reduced solve has nothing to drop: full factorizations.
-    const bool reduce = opt.reduced_tol > 0 && problem.objective_kind() == ObjectiveKind::Paper;
+    const bool reduce = opt.reduced_tol > 0 && !distortion;
+    int objective_projected_steps = 0;  // exact-phase steps with the energy's projected blocks
     auto reduced_step = [&](const std::vector<double>& hfv, double& delta_last, Eigen::VectorXd& gvec,
                             double& lam2_out) -> bool {
       const auto tf = Clock::now();
@@ -722,12 +731,15 @@ class NewtonBackend : public Backend {
       };
       if (opt.hessian != "projected" && exact_skip == 0 && (outer >= opt.projected_levels || projected_done)) {
         const auto mode = opt.hessian == "capped" ? newton::HessianMode::Capped : newton::HessianMode::Exact;
-        const auto ta = Clock::now();
-        if (opt.dual)
-          model.assemble(newton::HessianMode::Exact, mu, nullptr, hb.data(), z.data());
-        else
-          capped_faces += model.assemble(mode, mu_h, cap.data(), hb.data());
-        t_asm += std::chrono::duration<double>(Clock::now() - ta).count();
+        auto assemble_exact = [&] {
+          const auto ta = Clock::now();
+          if (opt.dual)
+            model.assemble(newton::HessianMode::Exact, mu, nullptr, hb.data(), z.data());
+          else
+            capped_faces += model.assemble(mode, mu_h, cap.data(), hb.data());
+          t_asm += std::chrono::duration<double>(Clock::now() - ta).count();
+        };
+        assemble_exact();
         if (inertia_) {  // diagnostic: the inertia of the uncorrected matrix (one more factorization)
           SpMat Hd = H;
           load_matrix(Hd.valuePtr(), hf);
@@ -738,10 +750,28 @@ class NewtonBackend : public Backend {
           for (int k = 0; k < ld.vectorD().size(); ++k) neg += ld.vectorD()[k] < 0, dmin = std::min(dmin, ld.vectorD()[k]);
           std::fprintf(stderr, "inertia: %d negative pivots of %d (most negative pivot %.3e)\n", neg, 2 * n, dmin);
         }
-        if (reduce && reduced_step(hf, delta_exact, g, lam2))
+        if (distortion) {
+          // The energy's exact blocks when their sum with the barrier is positive definite (no
+          // inertia correction: quadratic convergence at the end); otherwise the energy's
+          // per-face projected blocks with the exact barrier (camel-9770: exact blocks with a
+          // correction of 1-10 x sigma at every step, hundreds of gradient-like steps).
+          double no_correction = 0;
+          ok = factor(hf, no_correction, opt.regularization, 0) >= 0 && solve_step();
+          if (!ok) {
+            model.set_projected_objective(true);
+            assemble_exact();
+            model.set_projected_objective(false);
+            for (int i = 0; i < n; ++i) hfp[i] = std::max(hf[i], 0.0);
+            ok = factor(hfp, delta_exact, opt.max_correction, 0) >= 0 && solve_step();
+            ++objective_projected_steps;
+          } else {
+            delta_exact = 0;
+          }
+        } else if (reduce && reduced_step(hf, delta_exact, g, lam2)) {
           ok = true, ++reduced_steps;
-        else
+        } else {
           ok = factor(hf, delta_exact, opt.max_correction, 0) >= 0 && solve_step();
+        }
         if (ok) {
           ++exact_steps, used_exact = true, exact_backoff = 1;
           if (delta_exact > 0) ++corrected_steps;
@@ -982,6 +1012,9 @@ class NewtonBackend : public Backend {
         << " strong vertices, threshold up to " << fmt(reduced_thr_max) << " x sigma, " << reduced_analyses << " analyses in " << fmt(t_analysis) << " s, " << pcg_iterations << " CG iterations in all, "
         << reduced_fallbacks << " fallbacks); " << extrapolations << " extrapolation trials";
     if (opt.dual) msg << "; primal-dual Hessian, " << z_clamped << " multiplier clamps";
+    if (distortion)
+      msg << "; distortion objective: " << objective_projected_steps
+          << " exact-phase steps with the energy's projected face blocks (the exact ones were indefinite)";
     if (stalls > 0) msg << "; stopped as stalled at the final mu (Phi fell by <= " << fmt(opt.stall_fraction)
                         << " x m mu over " << opt.stall_steps << " steps)";
     if (kkt_res >= 0)

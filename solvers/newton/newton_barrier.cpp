@@ -381,7 +381,8 @@ int BarrierModel::assemble(HessianMode mode, double mu, const double* cap, doubl
   }
   if (p_.objective_kind() == ObjectiveKind::Distortion) {  // + the energy's face blocks
     // projected with the barrier's (Projected, Absolute), else exact
-    const double* O = obj_.data() + (mode == HessianMode::Projected || mode == HessianMode::Absolute ? 0 : 36);
+    const bool proj = obj_projected_ || mode == HessianMode::Projected || mode == HessianMode::Absolute;
+    const double* O = obj_.data() + (proj ? 0 : 36);
 #pragma omp parallel for schedule(static) if (m_ >= kParallelFaces)
     for (int q = 0; q < nz; ++q) {
       double v = 0;

@@ -70,6 +70,8 @@ class BarrierModel {
   /// objective_curvature(): the mean of those blocks' diagonal entries (0 for the paper's
   /// objective), the unit of the inertia correction with hf.
   double objective_curvature() const { return obj_curv_; }
+  /// While set, assemble() adds the energy's projected blocks in every mode.
+  void set_projected_objective(bool on) const { obj_projected_ = on; }
 
   /// min over faces of s det_f(y).
   double min_scaled_det(const double* y) const;
@@ -147,6 +149,7 @@ class BarrierModel {
   mutable std::vector<double> blocks_;   // per-face Hessian blocks of assemble()
   mutable std::vector<double> obj_;      // distortion: per face the projected and exact 6x6 blocks, gradient
   mutable double obj_curv_ = 0;
+  mutable bool obj_projected_ = false;
   void objective_faces(const double* x, const double* E, double* gf) const;
 };
 
