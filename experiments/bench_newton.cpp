@@ -3,7 +3,7 @@
 //
 //   bench_newton [--solvers newton,ipopt] [--init auto|multilevel|...] [--local-unfold] [--time-limit S] [--ipopt-time-limit S]
 //                [--opt KEY=VALUE]... [--ipopt-opt KEY=VALUE]... [--repeats N] [--lod V] [--loop K]
-//                [--out FILE.json] MESH...
+//                [--objective paper|distortion] [--out FILE.json] MESH...
 //
 // --lod V: every mesh decimated to V vertices first (sm::decimate_to_vertices, as Tables 1-2's LODs);
 // --loop K: every mesh Loop-subdivided K times first (sm::loop_subdivide, about 4^K x the vertices,
@@ -86,7 +86,7 @@ std::pair<std::string, std::string> key_value(const std::string& kv) {
 const char* kUsage =
     "usage: bench_newton [--solvers newton,ipopt] [--init auto|laplace|barycentric|tutte|multilevel] [--local-unfold]\n"
     "                    [--time-limit S] [--ipopt-time-limit S] [--opt KEY=VALUE]... [--ipopt-opt KEY=VALUE]...\n"
-    "                    [--repeats N] [--lod V] [--loop K] [--out FILE.json] MESH...\n"
+    "                    [--repeats N] [--lod V] [--loop K] [--objective paper|distortion] [--out FILE.json] MESH...\n"
     "  MESH: a mesh file, or gen:icosphere:L / gen:bumpy:L (L in 0..8) / gen:tube:S (S in 3..300)\n"
     "  --opt / --ipopt-opt: back-end options of newton / ipopt; --time-limit 0: none\n";
 
@@ -97,6 +97,7 @@ int main(int argc, char** argv) {
   std::string init = "auto", out;
   double time_limit = 0, ipopt_time_limit = -1;
   int repeats = 1, lod = 0, loop = 0;
+  ObjectiveKind objective = ObjectiveKind::Paper;  // --objective: the problem's (and the multilevel levels') objective
   bool local_unfold = false;
   std::vector<std::pair<std::string, std::string>> nopt, iopt;
   try {
@@ -120,6 +121,11 @@ int main(int argc, char** argv) {
       else if (a == "--repeats") repeats = static_cast<int>(parse_integer_arg(a, val(), 1, 1000000));
       else if (a == "--lod") lod = static_cast<int>(parse_integer_arg(a, val(), 4, 100000000));
       else if (a == "--loop") loop = static_cast<int>(parse_integer_arg(a, val(), 0, 4));
+      else if (a == "--objective") {
+        const std::string o = val();
+        if (o != "paper" && o != "distortion") throw std::invalid_argument("--objective must be paper or distortion");
+        objective = o == "paper" ? ObjectiveKind::Paper : ObjectiveKind::Distortion;
+      }
       else if (a == "--out") out = val();
       else if (a.size() > 1 && a[0] == '-') throw std::invalid_argument("unknown option " + a);
       else meshes.push_back(a);
@@ -181,8 +187,11 @@ int main(int argc, char** argv) {
     const TriMesh& mesh = lm.mesh;
     const Points target = central_projection(mesh, surface_centroid(mesh));
     SphereProblem problem(mesh.F, target, kDefaultEpsFraction);
+    if (objective == ObjectiveKind::Distortion) problem.set_distortion_objective(mesh.V, kDefaultDistortionLambda);
+    InitOptions init_options;
+    init_options.level_objective = objective;
     const auto ti = Clock::now();
-    InitResult start = compute_start(mesh, target, parse_init_method(init), InitOptions{}, kDefaultEpsFraction);
+    InitResult start = compute_start(mesh, target, parse_init_method(init), init_options, kDefaultEpsFraction);
     std::string unfold_message;
     if (local_unfold && start.success) {
       InitResult lu = unfold_locally(mesh, target, start.X);
@@ -233,6 +242,7 @@ int main(int argc, char** argv) {
         j["iterations"] = s.iterations;
         j["time_solve_s"] = t;
         j["objective"] = s.final_objective;
+        j["objective_kind"] = to_string(problem.objective_kind());
         j["status"] = to_string(s.status);
         j["end_state"] = to_string(s.end_state);
         j["valid"] = s.certificate.valid;
