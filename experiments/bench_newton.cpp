@@ -3,7 +3,7 @@
 //
 //   bench_newton [--solvers newton,ipopt] [--init auto|multilevel|...] [--local-unfold] [--time-limit S] [--ipopt-time-limit S]
 //                [--opt KEY=VALUE]... [--ipopt-opt KEY=VALUE]... [--repeats N] [--lod V] [--loop K]
-//                [--out FILE.json] MESH...
+//                [--objective paper|distortion] [--out FILE.json] MESH...
 //
 // --lod V: every mesh decimated to V vertices first (sm::decimate_to_vertices, as Tables 1-2's LODs);
 // --loop K: every mesh Loop-subdivided K times first (sm::loop_subdivide, about 4^K x the vertices,
@@ -75,7 +75,7 @@ std::pair<std::string, std::string> key_value(const std::string& kv) {
 const char* kUsage =
     "usage: bench_newton [--solvers newton,ipopt] [--init auto|laplace|barycentric|tutte|multilevel] [--local-unfold]\n"
     "                    [--time-limit S] [--ipopt-time-limit S] [--opt KEY=VALUE]... [--ipopt-opt KEY=VALUE]...\n"
-    "                    [--repeats N] [--lod V] [--loop K] [--out FILE.json] MESH...\n"
+    "                    [--repeats N] [--lod V] [--loop K] [--objective paper|distortion] [--out FILE.json] MESH...\n"
     "  MESH: a mesh file, or gen:icosphere:L / gen:bumpy:L (L in 0..8) / gen:tube:S (S in 3..300)\n"
     "  --opt / --ipopt-opt: back-end options of newton / ipopt; --time-limit 0: none\n";
 
@@ -86,12 +86,13 @@ int main(int argc, char** argv) {
   std::string init = "auto", out;
   double time_limit = 0, ipopt_time_limit = -1;
   int repeats = 1, lod = 0, loop = 0;
+  ObjectiveKind objective = ObjectiveKind::Paper;  // --objective: the problem's (and the multilevel levels') objective
   bool local_unfold = false;
   std::vector<std::pair<std::string, std::string>> nopt, iopt;
   const ProgramUsage program{"bench_newton", kUsage};
   CLI::App app{"bench_newton"};
   use_own_usage(app);
-  std::string solvers_arg, time_limit_arg, ipopt_time_limit_arg, repeats_arg, lod_arg, loop_arg;
+  std::string solvers_arg, time_limit_arg, ipopt_time_limit_arg, repeats_arg, lod_arg, loop_arg, objective_arg;
   std::vector<std::string> nopt_args, iopt_args;
   app.add_option("--solvers", solvers_arg);
   app.add_option("--init", init);
@@ -103,6 +104,7 @@ int main(int argc, char** argv) {
   app.add_option("--repeats", repeats_arg);
   app.add_option("--lod", lod_arg);
   app.add_option("--loop", loop_arg);
+  app.add_option("--objective", objective_arg);
   app.add_option("--out", out);
   app.add_option("meshes", meshes);
   if (const int rc = parse_arguments(app, argc, argv, program); rc >= 0) return rc;
@@ -115,6 +117,11 @@ int main(int argc, char** argv) {
     if (!repeats_arg.empty()) repeats = static_cast<int>(parse_integer_arg("--repeats", repeats_arg, 1, 1000000));
     if (!lod_arg.empty()) lod = static_cast<int>(parse_integer_arg("--lod", lod_arg, 4, 100000000));
     if (!loop_arg.empty()) loop = static_cast<int>(parse_integer_arg("--loop", loop_arg, 0, 4));
+    if (!objective_arg.empty()) {
+      if (objective_arg != "paper" && objective_arg != "distortion")
+        throw std::invalid_argument("--objective must be paper or distortion");
+      objective = objective_arg == "paper" ? ObjectiveKind::Paper : ObjectiveKind::Distortion;
+    }
     for (const std::string& kv : nopt_args) nopt.push_back(key_value(kv));
     for (const std::string& kv : iopt_args) iopt.push_back(key_value(kv));
     if (meshes.empty()) throw std::invalid_argument("no mesh given");
@@ -174,8 +181,11 @@ int main(int argc, char** argv) {
     const TriMesh& mesh = lm.mesh;
     const Points target = central_projection(mesh, surface_centroid(mesh));
     SphereProblem problem(mesh.F, target, kDefaultEpsFraction);
+    if (objective == ObjectiveKind::Distortion) problem.set_distortion_objective(mesh.V, kDefaultDistortionLambda);
+    InitOptions init_options;
+    init_options.level_objective = objective;
     const auto ti = Clock::now();
-    InitResult start = compute_start(mesh, target, parse_init_method(init), InitOptions{}, kDefaultEpsFraction);
+    InitResult start = compute_start(mesh, target, parse_init_method(init), init_options, kDefaultEpsFraction);
     std::string unfold_message;
     if (local_unfold && start.success) {
       InitResult lu = unfold_locally(mesh, target, start.X);
@@ -226,6 +236,7 @@ int main(int argc, char** argv) {
         j["iterations"] = s.iterations;
         j["time_solve_s"] = t;
         j["objective"] = s.final_objective;
+        j["objective_kind"] = to_string(problem.objective_kind());
         j["status"] = to_string(s.status);
         j["end_state"] = to_string(s.end_state);
         j["valid"] = s.certificate.valid;

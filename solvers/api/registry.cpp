@@ -16,6 +16,7 @@ class NoneBackend : public Backend {
   BackendInfo info() const override {
     BackendInfo i{"none", "no optimization: the initial map is the result", false, false, false, true};
     i.version = SM_PROJECT_VERSION;
+    i.distortion_objective = true;  // nothing to solve: the start is the result whatever the objective
     return i;
   }
   std::string validate(const SolverOptions& options) const override {
@@ -46,7 +47,9 @@ class CapabilityGuard : public Backend {
   BackendInfo info() const override { return info_; }
   std::string validate(const SolverOptions& options) const override { return inner_->validate(options); }
   SolverSummary solve(const SphereProblem& problem, const Points& start, const SolverOptions& options) override {
-    if (!problem.has_edge_constraints() || info_.edge_constraints) {
+    const bool edges_ok = !problem.has_edge_constraints() || info_.edge_constraints;
+    const bool objective_ok = problem.objective_kind() == ObjectiveKind::Paper || info_.distortion_objective;
+    if (edges_ok && objective_ok) {
       SolverSummary s = inner_->solve(problem, start, options);
       if (s.backend_version.empty()) s.backend_version = info_.version;
       return s;
@@ -56,7 +59,9 @@ class CapabilityGuard : public Backend {
     s.status = SolveStatus::Failed;
     s.native_status = "unsupported_problem";
     s.backend_version = info_.version;
-    s.message = info_.name + " does not state edge constraints (eq. 13); use a back-end that does (ipopt)";
+    s.message = !edges_ok ? info_.name + " does not state edge constraints (eq. 13); use a back-end that does (ipopt)"
+                          : info_.name + " does not solve the distortion objective; use a back-end that does "
+                                         "(newton, ipopt)";
     s.initial_objective = s.solver_objective = problem.objective(start.data());
     finalize_end_state(problem, start, nullptr, nullptr, options, s);
     return s;

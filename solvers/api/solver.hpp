@@ -164,6 +164,9 @@ struct BackendInfo {
   /// The formulations selectable by the back-end option "algorithm", the default first; empty when
   /// the back-end has no such option. The conformance suite holds every one to the contract.
   std::vector<std::string> algorithms{};
+  /// Solves the distortion objective (SphereProblem::objective_kind() == Distortion: the face
+  /// energies' Hessians as well as eq. 8's); others refuse such a problem.
+  bool distortion_objective = false;
 };
 
 class Backend {

@@ -355,6 +355,7 @@ BackendInfo ipopt_backend_info() {
   BackendInfo i{"ipopt", "Ipopt interior point (MUMPS), exact Hessian; the paper's solver", true, true, true, false,
                 true, true};
   i.version = IPOPT_VERSION;
+  i.distortion_objective = true;
   return i;
 }
 

@@ -351,6 +351,7 @@ class NewtonBackend : public Backend {
 
     newton::BarrierModel model(problem);
     ValidIterateTracker tracker(problem);
+    const bool distortion = problem.objective_kind() == ObjectiveKind::Distortion;
     const double eps = problem.eps_fraction();
     const double tol = options.tolerance;
 
@@ -406,7 +407,14 @@ class NewtonBackend : public Backend {
     double mu;
     // The duality-gap test m * mu <= tolerance * (1 + |f|): mu has reached its final level.
     auto at_final_mu = [&] { return m * mu <= tol * (1 + std::abs(f)); };
-    if (opt.mu_auto) {
+    if (opt.mu_auto && distortion) {
+      // The distortion objective keeps every face from collapsing by itself (E -> infinity as a
+      // chord triangle degenerates); the barrier only guards det >= eps. Its share of Phi at the
+      // start, m mu_0, is 1% of the objective: balancing the gradients (below) put mu_0 at 2.35
+      // on frog-9555's multilevel start, 62 steps (most spent at large mu) against 22 with
+      // mu_0 = 1e-4 (results/objective/README.md).
+      mu = std::max(opt.mu_init_factor * 0.01 * std::abs(f) / m, 0.5 * mu_final(f));
+    } else if (opt.mu_auto) {
       // The barrier's gradient with every slack counted as at least eps_fraction: a thin start's
       // few near-degenerate faces (camel-9770: min scaled det 1e-15) would otherwise dominate
       // |grad B| and make mu_0 tiny (5e-8), leaving the objective in charge while those faces
@@ -484,7 +492,7 @@ class NewtonBackend : public Backend {
         hv[dp[0]] += hfv[i], hv[dp[2]] += hfv[i];
         sigma += std::abs(hfv[i]);
       }
-      return std::max(sigma / n, 1e-8);
+      return std::max(sigma / n + model.objective_curvature(), 1e-8);
     };
 
     auto factor = [&](const std::vector<double>& hfv, double& delta_last, double max_rel, double floor_rel) {
@@ -543,6 +551,10 @@ class NewtonBackend : public Backend {
     // then pcg_tol_final (the KKT test there needs the exact step: bunny-502 stagnated above it
     // with 1e-6 throughout).
     double pcg_tol_now = opt.pcg_tol;
+    // The distortion objective couples every face's vertices strongly (its curvature is the
+    // matrix's, not the barrier's), so the reduced solve has nothing to drop: full factorizations.
+    const bool reduce = opt.reduced_tol > 0 && !distortion;
+    int objective_projected_steps = 0;  // exact-phase steps with the energy's projected blocks
     auto reduced_step = [&](const std::vector<double>& hfv, double& delta_last, Eigen::VectorXd& gvec,
                             double& lam2_out) -> bool {
       const auto tf = Clock::now();
@@ -731,12 +743,15 @@ class NewtonBackend : public Backend {
       };
       if (opt.hessian != "projected" && exact_skip == 0 && (outer >= opt.projected_levels || projected_done)) {
         const auto mode = opt.hessian == "capped" ? newton::HessianMode::Capped : newton::HessianMode::Exact;
-        const auto ta = Clock::now();
-        if (opt.dual)
-          model.assemble(newton::HessianMode::Exact, mu, nullptr, hb.data(), z.data());
-        else
-          capped_faces += model.assemble(mode, mu_h, cap.data(), hb.data());
-        t_asm += std::chrono::duration<double>(Clock::now() - ta).count();
+        auto assemble_exact = [&] {
+          const auto ta = Clock::now();
+          if (opt.dual)
+            model.assemble(newton::HessianMode::Exact, mu, nullptr, hb.data(), z.data());
+          else
+            capped_faces += model.assemble(mode, mu_h, cap.data(), hb.data());
+          t_asm += std::chrono::duration<double>(Clock::now() - ta).count();
+        };
+        assemble_exact();
         if (inertia_) {  // diagnostic: the inertia of the uncorrected matrix (one more factorization)
           SpMat Hd = H;
           load_matrix(Hd.valuePtr(), hf);
@@ -747,10 +762,28 @@ class NewtonBackend : public Backend {
           for (int k = 0; k < ld.vectorD().size(); ++k) neg += ld.vectorD()[k] < 0, dmin = std::min(dmin, ld.vectorD()[k]);
           std::fprintf(stderr, "inertia: %d negative pivots of %d (most negative pivot %.3e)\n", neg, 2 * n, dmin);
         }
-        if (opt.reduced_tol > 0 && reduced_step(hf, delta_exact, g, lam2))
+        if (distortion) {
+          // The energy's exact blocks when their sum with the barrier is positive definite (no
+          // inertia correction: quadratic convergence at the end); otherwise the energy's
+          // per-face projected blocks with the exact barrier (camel-9770: exact blocks with a
+          // correction of 1-10 x sigma at every step, hundreds of gradient-like steps).
+          double no_correction = 0;
+          ok = factor(hf, no_correction, opt.regularization, 0) >= 0 && solve_step();
+          if (!ok) {
+            model.set_projected_objective(true);
+            assemble_exact();
+            model.set_projected_objective(false);
+            for (int i = 0; i < n; ++i) hfp[i] = std::max(hf[i], 0.0);
+            ok = factor(hfp, delta_exact, opt.max_correction, 0) >= 0 && solve_step();
+            ++objective_projected_steps;
+          } else {
+            delta_exact = 0;
+          }
+        } else if (reduce && reduced_step(hf, delta_exact, g, lam2)) {
           ok = true, ++reduced_steps;
-        else
+        } else {
           ok = factor(hf, delta_exact, opt.max_correction, 0) >= 0 && solve_step();
+        }
         if (ok) {
           ++exact_steps, used_exact = true, exact_backoff = 1;
           if (delta_exact > 0) ++corrected_steps;
@@ -769,7 +802,7 @@ class NewtonBackend : public Backend {
         t_asm += std::chrono::duration<double>(Clock::now() - ta).count();
         // reduced solve first (reduced_projected), as for the exact Hessian: the projected matrix
         // is positive semidefinite face by face, so CG meets no negative curvature
-        if (opt.reduced_tol > 0 && opt.reduced_projected && reduced_step(hfp, delta_proj, g, lam2))
+        if (reduce && opt.reduced_projected && reduced_step(hfp, delta_proj, g, lam2))
           ok = true, ++reduced_steps;
         // not a descent direction though positive definite: numerically singular; more delta
         for (double floor = 0; !ok && floor <= 1e6; floor = floor == 0 ? 1e-6 : 100 * floor)
@@ -995,7 +1028,10 @@ class NewtonBackend : public Backend {
         {"derivatives", sum.hessian_evaluations, t_deriv, {}},
         {"assembly", exact_steps + projected_steps, t_asm,
          {{"exact_hessian_steps", double(exact_steps)}, {"projected_hessian_steps", double(projected_steps)},
-          {"capped_face_blocks", double(capped_faces)}}},
+          {"capped_face_blocks", double(capped_faces)},
+          // distortion objective: exact-phase steps that took the energy's projected face blocks
+          // (its exact ones were indefinite)
+          {"objective_projected_steps", double(objective_projected_steps)}}},
         {"factorization", factorizations, t_fact,
          {{"retries", double(refactor)}, {"corrected_steps", double(corrected_steps)},
           {"largest_delta", max_delta}, {"analyses", double(reduced_analyses)}, {"analysis_time_s", t_analysis}}},
@@ -1009,6 +1045,7 @@ class NewtonBackend : public Backend {
     msg << native << ": " << sum.iterations << " Newton steps, linear solver " << solver_name << ", "
         << (opt.dual ? "primal-dual Hessian" : "Hessian " + opt.hessian);
     if (!why.empty()) msg << "; " << why;
+    if (distortion) msg << "; distortion objective";
     if (caller_stop) msg << "; stopped by the caller";
     if (stalls > 0) msg << "; stopped as stalled at the final mu (Phi fell by <= " << fmt(opt.stall_fraction)
                         << " x m mu over " << opt.stall_steps << " steps)";
@@ -1043,6 +1080,7 @@ BackendInfo newton_backend_info() {
           "every det > eps); every iterate a valid map",
           true, true, false, true};
   i.version = SM_PROJECT_VERSION;
+  i.distortion_objective = true;
   return i;
 }
 
