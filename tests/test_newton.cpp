@@ -8,6 +8,7 @@
 #include <random>
 
 #include "init_maps.hpp"
+#include "finite_differences.hpp"
 #include "newton_barrier.hpp"
 #include "shapes.hpp"
 #include "solver.hpp"
@@ -105,29 +106,12 @@ TEST(NewtonBarrier, DerivativesMatchFiniteDifferences) {
     ASSERT_TRUE(std::isfinite(phi0));
 
     // gradient: central differences
-    const double hg = 1e-6;
-    double gmax = 0, gerr = 0;
-    for (int k = 0; k < N; ++k) {
-      Eigen::VectorXd e = Eigen::VectorXd::Zero(N);
-      e[k] = hg;
-      const double fd = (phi(e) - phi(-e)) / (2 * hg);
-      const double an = gf[k] + mu * gb[k];
-      gmax = std::max(gmax, std::abs(an));
-      gerr = std::max(gerr, std::abs(fd - an));
-    }
-    EXPECT_LT(gerr, 1e-6 * std::max(1.0, gmax)) << to_string(form);
+    const sm::testing::FdError g = sm::testing::gradient_fd_error(phi, N, [&](int k) { return gf[k] + mu * gb[k]; });
+    EXPECT_LT(g.error, 1e-6 * std::max(1.0, g.scale)) << to_string(form);
 
     // Hessian: second differences of Phi
     const Eigen::MatrixXd H = dense_hessian(model, hf, hb, mu);
-    const double hh = 1e-4;
-    double herr = 0;
-    for (int i = 0; i < N; ++i)
-      for (int j = i; j < N; ++j) {
-        Eigen::VectorXd ei = Eigen::VectorXd::Zero(N), ej = Eigen::VectorXd::Zero(N);
-        ei[i] = hh, ej[j] = hh;
-        const double fd = (phi(ei + ej) - phi(ei - ej) - phi(ej - ei) + phi(-ei - ej)) / (4 * hh * hh);
-        herr = std::max(herr, std::abs(fd - H(i, j)));
-      }
+    const double herr = sm::testing::hessian_fd_error(phi, H);
     EXPECT_LT(herr, 1e-4 * std::max(1.0, H.cwiseAbs().maxCoeff())) << to_string(form);
 
     // The projected Hessian is PSD and no lower than the exact one along the faces' blocks.
