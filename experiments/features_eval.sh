@@ -41,7 +41,8 @@ MESHES=${MESHES:-/work/shared/data/meshes}
 MORPH_TIMEOUT=${MORPH_TIMEOUT:-300}
 SECTIONS=${SECTIONS:-"deformed resolution quality frames pairs summary"}
 # FEATURES: each entry VALUE or VALUE:MODE (auto:rotation = --features auto --feature-mode rotation,
-# recorded as "auto-rotation"); plain VALUE uses the default mode (elastic).
+# recorded as "auto-rotation"); plain VALUE uses the default mode (elastic). A suffix @OBJECTIVE
+# maps both meshes with --objective OBJECTIVE (none@distortion, recorded as "none-distortion").
 FEATURES=${FEATURES:-"none auto auto:rotation"}
 ONLY=${ONLY:-}   # a regex: only pairs whose name matches (all when empty)
 
@@ -102,16 +103,26 @@ run_cmd() {
 # morph NAME A B FEATURES [extra morph options...]: morphs into $WORK/morph/NAME.FEATURES and writes
 # OUT/runs/NAME.FEATURES.morph.json (command, rc, wall time, stderr tail, stats.json's times and
 # features) and OUT/runs/NAME.FEATURES.stats.json (a copy of stats.json).
+# label SPEC: the name a FEATURES entry is recorded under (auto:rotation -> auto-rotation,
+# none@distortion -> none-distortion).
+label() {
+  local s=${1/:/-}
+  echo "${s/@/-}"
+}
+
 morph() {
   local name=$1 a=$2 b=$3 spec=$4
   shift 4
   if [[ -n $ONLY && ! $name =~ $ONLY ]]; then return 1; fi
-  local feat=${spec/:/-} value=${spec%%:*} mode=()
-  [[ $spec == *:* ]] && mode=(--feature-mode "${spec#*:}")
+  local base=${spec%%@*} objective=() feat
+  feat=$(label "$spec")
+  local value=${base%%:*} mode=()
+  [[ $base == *:* ]] && mode=(--feature-mode "${base#*:}")
+  [[ $spec == *@* ]] && objective=(--objective "${spec#*@}")
   local dir=$WORK/morph/$name.$feat rc=0 t0 t1 err=$WORK/morph/$name.$feat.stderr
   local rec=$OUT/runs/$name.$feat.morph.json
   rm -f "$OUT/runs/$name.$feat".*.json
-  local cmd=(timeout "$MORPH_TIMEOUT" "$SM" morph "$a" "$b" -o "$dir" --features "$value" "${mode[@]}" "$@")
+  local cmd=(timeout "$MORPH_TIMEOUT" "$SM" morph "$a" "$b" -o "$dir" --features "$value" "${mode[@]}" "${objective[@]}" "$@")
   log "+ ${cmd[*]}"
   t0=$(date +%s.%N)
   "${cmd[@]}" 2>"$err" || rc=$?
@@ -136,7 +147,8 @@ morph() {
 
 # measure NAME FEAT [A B TRUTH]: quality (and error when a truth is given) of a finished morph.
 measure() {
-  local name=$1 feat=${2/:/-}
+  local name=$1 feat
+  feat=$(label "$2")
   local dir=$WORK/morph/$name.$feat
   if [[ $# -ge 5 ]]; then
     run_cmd "$OUT/runs/$name.$feat.error.json" -- "$SC" error "$3" "$4" --truth "$5" --morph "$dir" \
@@ -243,10 +255,10 @@ if section_on frames; then
     for feat in ${FRAME_FEATURES:-none auto}; do
       pname=frames.${FRAME_A%.*}_${FRAME_B%.*}
       if morph "$pname" "$a" "$b" "$feat" --frames 5 --size 256x256 --no-gif; then
-        d=$WORK/morph/$pname.${feat/:/-}/frames
+        d=$WORK/morph/$pname.$(label "$feat")/frames
         if [[ -n $CONVERT ]]; then
-          "$CONVERT" "$d/frame_0000.png" "$d/frame_0002.png" "$d/frame_0004.png" +append "$OUT/frames_${feat/:/-}.png"
-          log "  wrote $OUT/frames_${feat/:/-}.png"
+          "$CONVERT" "$d/frame_0000.png" "$d/frame_0002.png" "$d/frame_0004.png" +append "$OUT/frames_$(label "$feat").png"
+          log "  wrote $OUT/frames_$(label "$feat").png"
         else
           log "  no ImageMagick convert: frames left in $d"
         fi
