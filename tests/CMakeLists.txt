@@ -125,6 +125,13 @@ find_package(Python3 COMPONENTS Interpreter)
 if(Python3_Interpreter_FOUND)
   add_test(NAME report_generator COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/test_report.py)
   set_tests_properties(report_generator PROPERTIES LABELS unit TIMEOUT 120)
+  # Every relative link in README.md and docs/*.md names a file (and heading) that exists; the
+  # self-test checks that the checker fails on a broken link.
+  add_test(NAME doc_links_self_test COMMAND Python3::Interpreter ${CMAKE_SOURCE_DIR}/scripts/check_doc_links.py
+                                            --self-test)
+  add_test(NAME doc_links COMMAND Python3::Interpreter ${CMAKE_SOURCE_DIR}/scripts/check_doc_links.py --root
+                                  ${CMAKE_SOURCE_DIR})
+  set_tests_properties(doc_links_self_test doc_links PROPERTIES LABELS unit TIMEOUT 60)
 endif()
 
 # The report in headless Chromium (label browser): opens offline, no console error, within 2 s.
