@@ -3,9 +3,10 @@
 
 Every relative Markdown link ``[text](target)`` in README.md and docs/*.md (or in the files named on
 the command line) must name a file or folder that exists, relative to the linking file; a
-``#fragment`` on a Markdown target must name one of that file's headings (GitHub's anchor rules).
-Links in code blocks and inline code, absolute URLs (``http:``, ``https:``, ``mailto:``) and bare
-``#fragment`` links into the same file are checked only as far as the heading goes.
+``#fragment`` on a Markdown target must name one of that file's headings (GitHub's anchor rules),
+and so must a bare ``#fragment`` (a heading of the linking file). Text in fenced code blocks and
+inline code is not a link and is skipped; absolute URLs (``http:``, ``https:``, ``mailto:``) are
+not checked (the tests run offline).
 
     scripts/check_doc_links.py [--root DIR] [FILE.md ...]
     scripts/check_doc_links.py --self-test
