@@ -10,17 +10,23 @@ add_library(sm_experiment_common experiment_common.cpp)
 target_include_directories(sm_experiment_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(sm_experiment_common PUBLIC sm_mesh sm_solver_api CLI11::CLI11)
 
-add_executable(sm_time_param time_param.cpp)
-target_link_libraries(sm_time_param PRIVATE sm_pipeline sm_experiment_common)
+# The experiments runner: declarations (experiments/tables/*.json, or built from a command line) of
+# meshes x inits x back-ends, their runs and records, and the merge of records into tables.
+add_library(sm_experiment_runner STATIC declaration.cpp runner.cpp merge.cpp)
+target_link_libraries(sm_experiment_runner PUBLIC sm_pipeline sm_experiment_common)
+target_compile_definitions(sm_experiment_runner PRIVATE SM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
-# Native barrier-Newton back-end against Ipopt from the same start (results/newton/).
-add_executable(bench_newton bench_newton.cpp)
-target_link_libraries(bench_newton PRIVATE sm_pipeline sm_experiment_common sm_revision)
-
-# The experiments runner: declared matrices (experiments/tables/*.json) of meshes x inits x back-ends.
-add_executable(sm_experiment experiment.cpp declaration.cpp runner.cpp merge.cpp feature_pairs.cpp)
-target_link_libraries(sm_experiment PRIVATE sm_pipeline sm_feature_stage sm_experiment_common CLI11::CLI11)
+add_executable(sm_experiment experiment.cpp feature_pairs.cpp)
+target_link_libraries(sm_experiment PRIVATE sm_experiment_runner sm_feature_stage CLI11::CLI11)
 target_compile_definitions(sm_experiment PRIVATE SM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+# End-to-end timing over meshes with repeats, tables and scaling fits (a front-end of the runner).
+add_executable(sm_time_param time_param.cpp)
+target_link_libraries(sm_time_param PRIVATE sm_experiment_runner)
+
+# Back-ends side by side from one start (results/newton/; a front-end of the runner).
+add_executable(bench_newton bench_newton.cpp)
+target_link_libraries(bench_newton PRIVATE sm_experiment_runner)
 
 # Morph renderer throughput through OSMesa (results/bench_render.json).
 add_executable(bench_render bench_render.cpp)

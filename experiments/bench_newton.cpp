@@ -1,9 +1,14 @@
 // bench_newton: the native barrier-Newton back-end measured side by side with other back-ends
 // (default: Ipopt) from the same start, in one process, on the same machine.
 //
-//   bench_newton [--solvers newton,ipopt] [--init auto|multilevel|...] [--local-unfold] [--time-limit S] [--ipopt-time-limit S]
-//                [--opt KEY=VALUE]... [--ipopt-opt KEY=VALUE]... [--repeats N] [--lod V] [--loop K]
-//                [--objective paper|distortion] [--out FILE.json] MESH...
+//   bench_newton [--solvers newton,ipopt] [--init auto|multilevel|...] [--local-unfold] [--time-limit S]
+//                [--ipopt-time-limit S] [--opt KEY=VALUE]... [--ipopt-opt KEY=VALUE]... [--repeats N]
+//                [--lod V] [--loop K] [--objective paper|distortion] [--out FILE.json] MESH...
+//
+// A front-end of the experiments runner (runner.hpp): the command line becomes a declaration with
+// shared_start (MESH... x the solvers x the init x N repeats, every solver from the mesh's one
+// start) run by sm::experiment::run_declaration, which loads, decimates and subdivides the meshes
+// and makes the records; this program keeps them in one JSON array and prints its table.
 //
 // --lod V: every mesh decimated to V vertices first (sm::decimate_to_vertices, as Tables 1-2's LODs);
 // --loop K: every mesh Loop-subdivided K times first (sm::loop_subdivide, about 4^K x the vertices,
@@ -15,47 +20,32 @@
 // tube with S sides and 3 S rings, the same shape at every S: a scaling series whose v^0 folds). For every mesh the
 // initial map is computed once and every back-end starts from it. One JSON record per (mesh,
 // back-end, repeat) is written to --out (after every run, so a long batch keeps what it
-// finished): iterations, solve time, objective, status, end state, certificate, the peak
-// resident memory of the solve (VmHWM reset before it where the kernel allows), the load average
-// before and after, and the newton back-end's message (its time split). A table is printed to
+// finished): the runner's record (sm::param_stats without the trace, peak_rss_mib, the load before
+// and after, ...) with bench_newton's own names kept beside it: mesh (the name above), input (MESH
+// as given), start_objective, objective_kind, load_before, load_after, message (the back-end's),
+// revision, options (the back-end's options as used), local_unfold. A table is printed to
 // stdout; for every mesh the relative objective gap and the speed-up of newton over each other
 // back-end are printed.
 //
 // Exit codes: 0 every mesh was run (whatever the solvers' outcomes); 1 usage error (found before
-// any work: bad numbers, unknown solver, init or back-end option, an --out that is an input or
-// cannot be written); 2 a mesh could not be read, was refused, or had no valid start (the others
-// are still run); 4 --out cannot be written.
+// any work: bad numbers, unknown solver, init or back-end option, an objective a solver does not
+// solve, an --out that is an input or cannot be written); 2 a mesh could not be read, was refused,
+// or had no valid start (the others are still run); 4 --out cannot be written.
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <sstream>
 #include <string>
 #include <vector>
 
-#include "decimate.hpp"
-#include "errors.hpp"
-#include "experiment_common.hpp"
 #include "program_args.hpp"
-#include "init_maps.hpp"
-#include "mesh.hpp"
-#include "multilevel.hpp"
-#include "pipeline.hpp"
-#include "problem.hpp"
-#include "revision.hpp"
-#include "shapes.hpp"
-#include "solver.hpp"
-#include "timing.hpp"
-#include "topology.hpp"
+#include "runner.hpp"
 
 namespace {
 
 using namespace sm;
-using Clock = std::chrono::steady_clock;
-
 
 std::vector<std::string> split(const std::string& s, char c) {
   std::vector<std::string> out;
@@ -84,7 +74,7 @@ const char* kUsage =
 int main(int argc, char** argv) {
   std::vector<std::string> solvers = {"newton", "ipopt"}, meshes;
   std::string init = "auto", out;
-  double time_limit = 0, ipopt_time_limit = -1;
+  double time_limit = 0, ipopt_time_limit = -1;  // < 0: ipopt's is --time-limit
   int repeats = 1, lod = 0, loop = 0;
   ObjectiveKind objective = ObjectiveKind::Paper;  // --objective: the problem's (and the multilevel levels') objective
   bool local_unfold = false;
@@ -108,6 +98,9 @@ int main(int argc, char** argv) {
   app.add_option("--out", out);
   app.add_option("meshes", meshes);
   if (const int rc = parse_arguments(app, argc, argv, program); rc >= 0) return rc;
+  auto backend_options = [&](const std::string& solver) {  // --opt for newton, --ipopt-opt for ipopt
+    return solver == "newton" ? nopt : solver == "ipopt" ? iopt : decltype(nopt){};
+  };
   try {
     // the numbers by experiment_common's strict parsers (plain decimals in range)
     if (!solvers_arg.empty()) solvers = split(solvers_arg, ',');
@@ -131,14 +124,16 @@ int main(int argc, char** argv) {
       throw std::invalid_argument("--opt given but newton is not among --solvers");
     if (!iopt.empty() && std::find(solvers.begin(), solvers.end(), "ipopt") == solvers.end())
       throw std::invalid_argument("--ipopt-opt given but ipopt is not among --solvers");
-    // every back-end and its options checked before any work (a bad option would otherwise end
-    // the batch after the back-ends before it had run)
+    // every back-end, its options and the objective checked before any work (a bad option would
+    // otherwise end the batch after the back-ends before it had run)
     for (const std::string& solver : solvers) {
       auto backend = create_backend(solver);
       if (!backend) throw std::invalid_argument("solver '" + solver + "' is not compiled in");
-      SolverOptions so;
-      so.backend_options = solver == "newton" ? nopt : solver == "ipopt" ? iopt : decltype(nopt){};
-      check_backend_options(*backend, so);
+      ParamRequest req;
+      req.solver = solver;
+      req.objective = objective;
+      req.solver_options.backend_options = backend_options(solver);
+      check_param_request(*backend, req);
     }
     if (!out.empty())
       for (const std::string& m : meshes)
@@ -156,123 +151,71 @@ int main(int argc, char** argv) {
       return 4;
     }
   }
-  if (ipopt_time_limit < 0) ipopt_time_limit = time_limit;
+  // The command line as a declaration: MESH... x the solvers x the init x the repeats, every
+  // solver from the mesh's one start.
+  experiment::Declaration d;
+  d.name = "bench_newton";
+  d.inits = {parse_init_method(init)};
+  d.constraints = {ConstraintMode::PerFace};
+  d.repeats = repeats;
+  d.time_limit_s = time_limit;
+  d.objective = objective;
+  d.shared_start = true;
+  d.local_unfold = local_unfold;
+  for (const std::string& solver : solvers)
+    d.solvers.push_back({solver, solver, backend_options(solver), false, solver == "ipopt" ? ipopt_time_limit : -1});
+  for (const std::string& spec : meshes) {
+    experiment::MeshDecl md = experiment::make_mesh_decl(spec, lod, loop);  // data_dir empty: the path as given
+    md.model = (is_generated_spec(spec) ? spec : std::filesystem::path(spec).stem().string()) +
+               (lod > 0 ? "-lod" + std::to_string(lod) : "") + (loop > 0 ? "-loop" + std::to_string(loop) : "");
+    d.meshes.push_back(md);
+  }
 
   nlohmann::json records = nlohmann::json::array();
-  bool bad_input = false;
+  struct Outcome {
+    std::string solver;
+    double objective, time_s;
+  };
+  std::vector<Outcome> outcomes;  // of the mesh being run, per solver: its last repeat
   std::printf("%-22s %7s %-8s %6s %9s %14s %-16s %-16s %6s %s\n", "mesh", "V", "solver", "iter", "solve_s",
               "objective", "status", "end_state", "MiB", "load");
-  for (const std::string& spec : meshes) {
-    LoadedMesh lm;
-    try {
-      lm = load_mesh_spec(spec);
-      if (lod > 0) {
-        DecimateOptions dopt;
-        dopt.target_vertices = lod;
-        lm.mesh = decimate_to_vertices(lm.mesh, dopt).mesh;
-      }
-      if (loop > 0) lm.mesh = loop_subdivide(lm.mesh, loop);
-      if (lod > 0 || loop > 0) check_mesh_or_throw(lm.mesh, spec, &lm.topology, &lm.reoriented_faces);
-    } catch (const std::exception& e) {
-      std::cerr << "bench_newton: " << e.what() << "\n";
-      bad_input = true;
-      continue;
-    }
-    const TriMesh& mesh = lm.mesh;
-    const Points target = central_projection(mesh, surface_centroid(mesh));
-    SphereProblem problem(mesh.F, target, kDefaultEpsFraction);
-    if (objective == ObjectiveKind::Distortion) problem.set_distortion_objective(mesh.V, kDefaultDistortionLambda);
-    InitOptions init_options;
-    init_options.level_objective = objective;
-    const auto ti = Clock::now();
-    InitResult start = compute_start(mesh, target, parse_init_method(init), init_options, kDefaultEpsFraction);
-    std::string unfold_message;
-    if (local_unfold && start.success) {
-      InitResult lu = unfold_locally(mesh, target, start.X);
-      unfold_message = lu.message;
-      if (lu.success) start.X = lu.X;
-    }
-    const double t_init = seconds_since(ti);
-    const std::string name = (spec.rfind("gen:", 0) == 0 ? spec : std::filesystem::path(spec).stem().string()) +
-                             (lod > 0 ? "-lod" + std::to_string(lod) : "") + (loop > 0 ? "-loop" + std::to_string(loop) : "");
-    if (!start.success) {
-      std::printf("%-22s init failed: %s\n", name.c_str(), start.message.c_str());
-      std::cerr << "bench_newton: " << spec << ": no valid start (" << start.message << ")\n";
-      bad_input = true;
-      continue;
-    }
-    struct Outcome {
-      std::string solver;
-      double objective, time_s;
-    };
-    std::vector<Outcome> outcomes;  // per solver: its last repeat
-    for (const std::string& solver : solvers) {
-      for (int r = 0; r < repeats; ++r) {
-        auto backend = create_backend(solver);  // checked before the loop
-        SolverOptions so;
-        so.keep_trace = false;
-        so.time_limit_s = solver == "ipopt" ? ipopt_time_limit : time_limit;
-        if (solver == "newton") so.backend_options = nopt;
-        if (solver == "ipopt") so.backend_options = iopt;
-        const std::string load_before = load_average();
-        reset_peak_rss();
-        const auto ts = Clock::now();
-        SolverSummary s = backend->solve(problem, start.X, so);
-        const double t = seconds_since(ts);
-        const long rss = peak_rss_kib();
-        const std::string load_after = load_average();
-        nlohmann::json j;
-        j["mesh"] = name;
-        j["input"] = spec;
-        j["vertices"] = mesh.num_vertices();
-        j["faces"] = mesh.num_faces();
-        j["init"] = to_string(start.method);
-        j["init_message"] = start.message;
-        j["time_init_s"] = t_init;
-        j["local_unfold"] = local_unfold ? unfold_message : "off";
-        j["start_objective"] = s.initial_objective;
-        j["solver"] = solver;
-        j["repeat"] = r;
-        j["iterations"] = s.iterations;
-        j["time_solve_s"] = t;
-        j["objective"] = s.final_objective;
-        j["objective_kind"] = to_string(problem.objective_kind());
-        j["status"] = to_string(s.status);
-        j["end_state"] = to_string(s.end_state);
-        j["valid"] = s.certificate.valid;
-        j["certificate"] = certificate_json(s.certificate);
-        j["peak_rss_mib"] = rss > 0 ? rss / 1024.0 : -1.0;
-        j["load_before"] = load_before;
-        j["load_after"] = load_after;
-        j["message"] = s.message;
-        j["revision"] = git_revision();
-        nlohmann::json o = nlohmann::json::object();
-        for (const auto& [k, v] : s.options_used) o[k] = v;
-        j["options"] = o;
-        records.push_back(j);
-        if (!out.empty()) {
-          try {
-            write_json_file(out, records);
-          } catch (const std::exception& e) {
-            std::cerr << "bench_newton: " << e.what() << "\n";
-            return 4;
-          }
-        }
-        std::printf("%-22s %7d %-8s %6d %9.3f %14.9f %-16s %-16s %6.0f %s\n", name.c_str(), mesh.num_vertices(),
-                    solver.c_str(), s.iterations, t, s.final_objective, to_string(s.status), to_string(s.end_state),
-                    rss / 1024.0, load_after.c_str());
-        std::fflush(stdout);
-        if (r == repeats - 1) outcomes.push_back({solver, s.final_objective, t});
-      }
-    }
-    if (outcomes.size() >= 2 && outcomes[0].solver == "newton") {
+  experiment::RunOptions o;
+  o.program = "bench_newton";
+  o.skip_bad_meshes = true;  // reported, the others run, exit 2
+  o.on_no_start = [](const experiment::MeshDecl& md, const InitResult& start) {
+    std::printf("%-22s init failed: %s\n", md.model.c_str(), start.message.c_str());
+  };
+  o.on_record = [&](const experiment::RunSpec& rs, const ParamRun& run, const nlohmann::json& runner_record) {
+    const experiment::MeshDecl& md = d.meshes[rs.mesh];
+    const SolverSummary& s = run.solve;
+    nlohmann::json j = runner_record;  // bench_newton's own names beside the runner's
+    j["mesh"] = md.model;
+    j["input"] = md.file;
+    j["start_objective"] = s.initial_objective;
+    j["objective_kind"] = to_string(objective);
+    j["load_before"] = runner_record.at("load_average_before");
+    j["load_after"] = runner_record.at("load_average_after");
+    j["message"] = s.message;
+    j["revision"] = runner_record.at("identity").at("revision");
+    j["options"] = runner_record.at("solver_options");
+    records.push_back(j);
+    if (!out.empty()) write_json_file(out, records);  // after every run; IOError: exit 4
+    std::printf("%-22s %7d %-8s %6d %9.3f %14.9f %-16s %-16s %6.0f %s\n", md.model.c_str(), j.at("vertices").get<int>(),
+                d.solvers[rs.solver].name.c_str(), s.iterations, run.time_solve_s, s.final_objective,
+                to_string(s.status), to_string(s.end_state), j.at("peak_rss_mib").get<double>(),
+                j.at("load_after").get<std::string>().c_str());
+    std::fflush(stdout);
+    if (rs.solver == 0 && rs.repeat == 0) outcomes.clear();
+    if (rs.repeat == repeats - 1) outcomes.push_back({d.solvers[rs.solver].name, s.final_objective, run.time_solve_s});
+    if (rs.solver + 1 == d.solvers.size() && rs.repeat == repeats - 1 && outcomes.size() >= 2 &&
+        outcomes[0].solver == "newton") {
       for (size_t k = 1; k < outcomes.size(); ++k) {
-        const Outcome &nw = outcomes[0], &o = outcomes[k];
+        const Outcome &nw = outcomes[0], &other = outcomes[k];
         std::printf("  %s: newton vs %s: objective gap (newton - other) / other = %.3e, speed-up %.1fx\n",
-                    name.c_str(), o.solver.c_str(), (nw.objective - o.objective) / std::abs(o.objective),
-                    o.time_s / nw.time_s);
+                    md.model.c_str(), other.solver.c_str(),
+                    (nw.objective - other.objective) / std::abs(other.objective), other.time_s / nw.time_s);
       }
     }
-  }
-  return bad_input ? 2 : 0;
+  };
+  return experiment::run_declaration(d, o);
 }

@@ -120,12 +120,20 @@ int integer_field(const json& j, const std::string& key, int def, int lo, const 
   return static_cast<int>(v.get<long long>());
 }
 
-double seconds_field(const json& j, const std::string& key, double def, const std::string& path) {
+double seconds_field(const json& j, const std::string& key, double def, const std::string& where,
+                     const std::string& path) {
   if (!j.contains(key)) return def;
   const json& v = j.at(key);
   if (!v.is_number() || !(v.get<double>() >= 0 && v.get<double>() <= kMaxSeconds))
-    throw field_error(path, key, "", "a number of seconds in [0, 1e9], got " + got_value(v));
+    throw field_error(path, key, where, "a number of seconds in [0, 1e9], got " + got_value(v));
   return v.get<double>();
+}
+
+bool bool_field(const json& j, const std::string& key, bool def, const std::string& where, const std::string& path) {
+  if (!j.contains(key)) return def;
+  const json& v = j.at(key);
+  if (!v.is_boolean()) throw field_error(path, key, where, "true or false, got " + got(v));
+  return v.get<bool>();
 }
 
 /// An entry of an array of names ("inits", "constraints").
@@ -184,6 +192,24 @@ std::string value_string(const json& v) {
   throw std::invalid_argument("not a string or number");
 }
 
+MeshDecl make_mesh_decl(const std::string& file, int target_vertices, int loop) {
+  MeshDecl md;
+  md.file = file;
+  md.target_vertices = target_vertices;
+  md.loop = loop;
+  const std::string stem = md.generated() ? file : fs::path(file).stem().string();
+  const std::string loops = loop > 0 ? "-loop" + std::to_string(loop) : "";
+  md.model = (target_vertices > 0 ? stem + "@" + std::to_string(target_vertices) : stem) + loops;
+  md.key = safe_key((target_vertices > 0 ? stem + "-lod" + std::to_string(target_vertices) : stem) + loops);
+  return md;
+}
+
+ObjectiveKind parse_objective(const std::string& s) {
+  if (s == "paper") return ObjectiveKind::Paper;
+  if (s == "distortion") return ObjectiveKind::Distortion;
+  throw std::invalid_argument("objective must be paper or distortion, not '" + s + "'");
+}
+
 ConstraintMode parse_constraints(const std::string& s) {
   if (s == "per-face") return ConstraintMode::PerFace;
   if (s == "paper") return ConstraintMode::Paper;
@@ -193,8 +219,9 @@ ConstraintMode parse_constraints(const std::string& s) {
 Declaration read_declaration(const std::string& path) {
   const json j = parse_json_text(read_text(path), path);
   if (!j.is_object()) throw DeclarationError(path + ": expected a JSON object, got " + got(j));
-  check_fields(j, {"name", "description", "data_dir", "meshes", "inits", "solvers", "constraints", "repeats",
-                   "time_limit_s", "max_iterations"},
+  check_fields(j,
+               {"name", "description", "data_dir", "meshes", "inits", "solvers", "constraints", "repeats",
+                "time_limit_s", "max_iterations", "objective", "shared_start", "local_unfold"},
                "the declaration", path);
   Declaration d;
   d.path = path;
@@ -210,6 +237,13 @@ Declaration read_declaration(const std::string& path) {
     d.description = string_field(j, "description", "", "", path);
     const std::string dd = string_field(j, "data_dir", "../shared/data/meshes", "", path);
     d.data_dir = fs::path(dd).is_absolute() ? fs::path(dd) : fs::path(SM_SOURCE_DIR) / dd;
+    try {
+      d.objective = parse_objective(string_field(j, "objective", "paper", "", path));
+    } catch (const std::invalid_argument& e) {
+      throw fail(e.what());
+    }
+    d.shared_start = bool_field(j, "shared_start", false, "", path);
+    d.local_unfold = bool_field(j, "local_unfold", false, "", path);
 
     const json& meshes = need("meshes");
     if (!meshes.is_array() || meshes.empty()) throw fail("'meshes' must be a non-empty array");
@@ -235,11 +269,9 @@ Declaration read_declaration(const std::string& path) {
         throw fail("a mesh must be a string or an object, got " + got(m));
       }
       if (md.file.empty()) throw fail("empty mesh name");
-      const std::string stem = md.generated() ? md.file : fs::path(md.file).stem().string();
-      const std::string loop = md.loop > 0 ? "-loop" + std::to_string(md.loop) : "";
-      if (md.model.empty())
-        md.model = (md.target_vertices > 0 ? stem + "@" + std::to_string(md.target_vertices) : stem) + loop;
-      md.key = safe_key((md.target_vertices > 0 ? stem + "-lod" + std::to_string(md.target_vertices) : stem) + loop);
+      const MeshDecl named = make_mesh_decl(md.file, md.target_vertices, md.loop);
+      if (md.model.empty()) md.model = named.model;
+      md.key = named.key;
       if (!keys.insert(md.key).second) throw fail("mesh " + md.spec() + " is declared twice");
       d.meshes.push_back(md);
     }
@@ -262,16 +294,12 @@ Declaration read_declaration(const std::string& path) {
       if (s.is_string()) {
         sd.name = s.get<std::string>();
       } else if (s.is_object()) {
-        check_fields(s, {"name", "label", "options", "allow_invalid_start"}, "a solver", path);
+        check_fields(s, {"name", "label", "options", "allow_invalid_start", "time_limit_s"}, "a solver", path);
         if (!s.contains("name")) throw fail("a solver object needs 'name'");
         sd.name = string_field(s, "name", "", " of a solver", path);
         sd.label = string_field(s, "label", "", " of solver " + sd.name, path);
-        if (s.contains("allow_invalid_start")) {
-          if (!s.at("allow_invalid_start").is_boolean())
-            throw field_error(path, "allow_invalid_start", " of solver " + sd.name,
-                              "true or false, got " + got(s.at("allow_invalid_start")));
-          sd.allow_invalid_start = s.at("allow_invalid_start").get<bool>();
-        }
+        sd.allow_invalid_start = bool_field(s, "allow_invalid_start", false, " of solver " + sd.name, path);
+        sd.time_limit_s = seconds_field(s, "time_limit_s", -1, " of solver " + sd.name, path);
         if (s.contains("options")) {
           if (!s.at("options").is_object()) throw fail("solver " + sd.name + ": 'options' must be an object");
           for (const auto& kv : s.at("options").items()) {
@@ -296,6 +324,9 @@ Declaration read_declaration(const std::string& path) {
       if (sd.allow_invalid_start && !backend->info().accepts_invalid_start)
         throw fail("solver " + sd.name + ": allow_invalid_start, but the " + sd.name +
                    " back-end cannot start from a map that is not valid (see `spheremorph solvers`: accepts_invalid_start)");
+      if (d.objective == ObjectiveKind::Distortion && !backend->info().distortion_objective)
+        throw fail("solver " + sd.name + ": objective distortion, but the " + sd.name +
+                   " back-end does not solve it (see `spheremorph solvers`: distortion_objective)");
       if (!labels.insert(sd.label).second) throw fail("solver label " + sd.label + " is declared twice");
       d.solvers.push_back(sd);
     }
@@ -314,7 +345,7 @@ Declaration read_declaration(const std::string& path) {
       d.constraints.push_back(ConstraintMode::PerFace);
     }
     d.repeats = integer_field(j, "repeats", 1, 1, "", path);
-    d.time_limit_s = seconds_field(j, "time_limit_s", 0.0, path);
+    d.time_limit_s = seconds_field(j, "time_limit_s", 0.0, "", path);
     d.max_iterations = integer_field(j, "max_iterations", -1, 1, "", path);
     const double runs = static_cast<double>(d.meshes.size()) * d.constraints.size() * d.solvers.size() *
                         d.inits.size() * d.repeats;
@@ -349,7 +380,11 @@ ParamRequest make_request(const Declaration& d, const RunSpec& rs, double time_l
   req.init = rs.init;
   req.solver = d.solvers[rs.solver].name;
   req.constraints = rs.constraints;
-  req.solver_options.time_limit_s = time_limit_s;
+  const SolverDecl& s = d.solvers[rs.solver];
+  req.solver_options.time_limit_s = time_limit_s >= 0     ? time_limit_s
+                                    : s.time_limit_s >= 0 ? s.time_limit_s
+                                                          : d.time_limit_s;
+  req.objective = d.objective;
   if (d.max_iterations > 0) req.solver_options.max_iterations = d.max_iterations;
   req.solver_options.backend_options = d.solvers[rs.solver].options;
   req.solver_options.keep_trace = false;
@@ -376,23 +411,18 @@ void probe_solver_options(const Declaration& d) {
   }
 }
 
-
-PreparedMesh prepare_mesh(const Declaration& d, const MeshDecl& md) {
+PreparedMesh load_mesh(const fs::path& data_dir, const MeshDecl& md) {
   PreparedMesh pm;
   const auto t0 = Clock::now();
-  if (md.generated()) {
-    try {
-      pm.lm = generate_mesh(md.file);
-    } catch (const InputError& e) {
-      throw DeclarationError(d.path + ": mesh " + e.what());
-    }
+  if (md.generated() || data_dir.empty()) {
+    pm.lm = load_mesh_spec(md.file);  // gen:KIND:L, or a path as given; its InputError names it
   } else {
-    const fs::path p = d.data_dir / md.file;
-    if (!fs::exists(p)) throw DeclarationError(d.path + ": mesh " + md.file + " not found in " + d.data_dir.string());
+    const fs::path p = data_dir / md.file;
+    if (!fs::exists(p)) throw InputError(md.file + " not found in " + data_dir.string());
     try {
       pm.lm = load_and_check_mesh(p.string());
     } catch (const InputError& e) {
-      throw DeclarationError(d.path + ": mesh " + md.file + ": " + e.what());
+      throw InputError(md.file + ": " + e.what());
     }
   }
   if (md.target_vertices > 0) {
@@ -403,7 +433,7 @@ PreparedMesh prepare_mesh(const Declaration& d, const MeshDecl& md) {
     try {
       r = decimate_to_vertices(pm.lm.mesh, o);
     } catch (const InputError& e) {
-      throw DeclarationError(d.path + ": mesh " + md.spec() + ": " + e.what());
+      throw InputError(md.spec() + ": " + e.what());
     }
     pm.lm.mesh = r.mesh;
     check_mesh_or_throw(pm.lm.mesh, md.spec(), &pm.lm.topology, &pm.lm.reoriented_faces);
@@ -419,7 +449,7 @@ PreparedMesh prepare_mesh(const Declaration& d, const MeshDecl& md) {
     try {
       pm.lm.mesh = loop_subdivide(pm.lm.mesh, md.loop);
     } catch (const InputError& e) {
-      throw DeclarationError(d.path + ": mesh " + md.spec() + ": " + e.what());
+      throw InputError(md.spec() + ": " + e.what());
     }
     check_mesh_or_throw(pm.lm.mesh, md.spec(), &pm.lm.topology, &pm.lm.reoriented_faces);
     pm.loop = {{"levels", md.loop}, {"source_vertices", from_v}, {"vertices", pm.lm.mesh.num_vertices()},
@@ -427,6 +457,14 @@ PreparedMesh prepare_mesh(const Declaration& d, const MeshDecl& md) {
   }
   pm.time_load_s = seconds_since(t0);
   return pm;
+}
+
+PreparedMesh prepare_mesh(const Declaration& d, const MeshDecl& md) {
+  try {
+    return load_mesh(d.data_dir, md);
+  } catch (const InputError& e) {
+    throw DeclarationError(d.path + ": mesh " + e.what());
+  }
 }
 
 std::string fmt(const char* format, double v) {

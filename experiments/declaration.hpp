@@ -18,14 +18,25 @@
 //                4^K x the vertices, the same shape): a scaling series of one shape
 //   inits        laplace | barycentric | tutte | auto
 //   solvers      each a back-end name (see `spheremorph solvers`) or {"name": B, "label": L,
-//                "options": {KEY: VALUE}, "allow_invalid_start": true} (back-end options, e.g.
-//                nlopt's algorithm; allow_invalid_start: solve from a start that is not a valid map,
-//                as `param --allow-invalid-start`, only for a back-end that accepts_invalid_start;
-//                it does not change the label: a valid start is solved the same either way)
+//                "options": {KEY: VALUE}, "allow_invalid_start": true, "time_limit_s": S} (back-end
+//                options, e.g. nlopt's algorithm; allow_invalid_start: solve from a start that is not
+//                a valid map, as `param --allow-invalid-start`, only for a back-end that
+//                accepts_invalid_start; it does not change the label: a valid start is solved the
+//                same either way; time_limit_s: this solver's limit instead of the declaration's)
 //   constraints  per-face | paper (default ["per-face"])
 //   repeats      runs of each cell (default 1)
-//   time_limit_s per-run solver wall-clock limit (default 0: none; --time-limit overrides)
+//   time_limit_s per-run solver wall-clock limit (default 0: none; --time-limit overrides it and
+//                every solver's own)
 //   max_iterations  solver iteration limit (default: the library's)
+//   objective    paper | distortion (default paper; as `param --objective`, only for solvers that
+//                solve it: distortion_objective)
+//   shared_start true: the start of each mesh and init is computed once and every solver, constraint
+//                mode and repeat solves from that one map (as bench_newton: back-ends compared from
+//                one start; auto does not walk on to its next start; the start's time is in each
+//                record's time_init_s). Default false: every run computes its own (sm::run_param)
+//   local_unfold true: the start is unfold_locally(the init's map) where that succeeds (the init's
+//                map kept otherwise), as `bench_newton --local-unfold`; records say how in
+//                "local_unfold" ("off" without it)
 //
 // Before anything runs the whole declaration is checked (one JSON object and nothing after it, no
 // key twice in an object, fields and their types, integers where integers are meant, the paper's
@@ -75,6 +86,7 @@ struct SolverDecl {
   std::string name, label;
   std::vector<std::pair<std::string, std::string>> options;
   bool allow_invalid_start = false;
+  double time_limit_s = -1;  ///< >= 0: this solver's per-run limit instead of the declaration's
 };
 
 struct Declaration {
@@ -87,6 +99,9 @@ struct Declaration {
   int repeats = 1;
   double time_limit_s = 0;
   int max_iterations = -1;
+  ObjectiveKind objective = ObjectiveKind::Paper;
+  bool shared_start = false;  ///< one start per mesh and init for all its runs
+  bool local_unfold = false;  ///< the start is unfold_locally(init's map)
 };
 
 struct RunSpec {
@@ -113,6 +128,10 @@ struct UsageError : std::runtime_error {
 /// Finite per-run limits: a solver's clock cannot hold inf (or 1e300 s).
 constexpr double kMaxSeconds = 1e9;
 
+/// A mesh of file (a path, a file in data_dir, or gen:KIND:L), decimated to target_vertices (> 0)
+/// and Loop-subdivided loop times, with the model name and key a declaration gives it.
+MeshDecl make_mesh_decl(const std::string& file, int target_vertices = 0, int loop = 0);
+
 /// The whole text of a file; throws DeclarationError "PATH: cannot be read".
 std::string read_text(const std::string& path);
 /// The whole text as one JSON value. Content after the value is an error (a stream read stops
@@ -127,12 +146,19 @@ ConstraintMode parse_constraints(const std::string& s);
 Declaration read_declaration(const std::string& path);
 /// The runs of the matrix, meshes x constraint modes x solvers x inits x repeats in that order.
 std::vector<RunSpec> build_matrix(const Declaration& d);
-/// The request of one run (time_limit_s: the per-run solver limit in effect).
+/// The request of one run. time_limit_s >= 0 (--time-limit) overrides the solver's and the
+/// declaration's limit.
 ParamRequest make_request(const Declaration& d, const RunSpec& rs, double time_limit_s);
 /// Refuses (DeclarationError naming the solver) back-end options the solvers would refuse.
 void probe_solver_options(const Declaration& d);
-/// Loads (or generates) the mesh of md and checks it; decimates it to its level of detail.
+/// Loads (or generates) the mesh of md from data_dir and checks it; decimates it to its level of
+/// detail and Loop-subdivides it. With an empty data_dir md.file is a path as given (sm_time_param,
+/// bench_newton). Throws InputError naming the mesh.
+PreparedMesh load_mesh(const std::filesystem::path& data_dir, const MeshDecl& md);
+/// load_mesh of a declaration's mesh; throws DeclarationError "PATH: mesh ...".
 PreparedMesh prepare_mesh(const Declaration& d, const MeshDecl& md);
+/// "paper" or "distortion"; throws std::invalid_argument otherwise.
+ObjectiveKind parse_objective(const std::string& s);
 /// printf-style formatting of one number.
 std::string fmt(const char* format, double v);
 

@@ -4,14 +4,20 @@
 //                 [--out FILE.json [--append]] [--fit] MESH...
 //   sm_time_param --report FILE.json [--fit]
 //
+// A front-end of the experiments runner (runner.hpp): the command line becomes a declaration
+// (MESH... x the solver x the init x N repeats) run by sm::experiment::run_declaration, which
+// loads the meshes and makes the records; this program keeps them in one JSON array and prints
+// its table and fit.
+//
 // MESH is a mesh file (read and checked with sm::load_and_check_mesh) or a generated mesh:
 // gen:icosphere:L (icosphere of subdivision level L), gen:bumpy:L (bumpy sphere of level L,
 // amplitude 0.3, seed 7) or gen:tube:S (a bent tube with S sides), so the command runs without any
 // downloaded data.
 //
-// Every mesh is run N times (--repeats, default 1). Every run's record (sm::param_stats without
-// the per-iteration trace, plus "repeat", "repeats", "env" and "load_average_before") is appended to a JSON array, written
-// to --out after every run (so an interrupted batch keeps what it finished). A markdown table with
+// Every mesh is run N times (--repeats, default 1). Every run's record (the runner's: sm::param_stats
+// without the per-iteration trace, plus "repeat", "repeats", "env", "load_average_before" and the
+// runner's other fields) is appended to a JSON array, written to --out after every run (so an
+// interrupted batch keeps what it finished). A markdown table with
 // one row per mesh (times: median over the repeats) is printed to stdout. With --append the records
 // already in --out are kept and the new ones added (e.g. the large meshes with fewer repeats); the
 // table and the fit then cover every record in the file. --report FILE prints the table (and --fit)
@@ -27,30 +33,24 @@
 // the --append / --report file is not a file of run records; 4 the output cannot be written (its
 // directory missing or unwritable, checked before any work).
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <limits>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include "errors.hpp"
-#include "experiment_common.hpp"
 #include "program_args.hpp"
-#include "pipeline.hpp"
-#include "shapes.hpp"
-#include "timing.hpp"
+#include "runner.hpp"
 
 namespace {
 
 using namespace sm;
+using sm::experiment::fmt;
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
 
 const char* kUsage =
     "usage: sm_time_param [--solver NAME] [--init auto|laplace|barycentric|tutte] [--repeats N]\n"
@@ -197,13 +197,6 @@ std::vector<MeshSummary> summarise(const nlohmann::json& records) {
   return table;
 }
 
-
-std::string fmt(const char* format, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), format, v);
-  return buf;
-}
-
 void print_table(const std::vector<MeshSummary>& table) {
   std::cout << "| mesh | V | F | init | init it | solver | iterations | time_init_s | time_solve_s | time_total_s | "
                "objective | valid | status | runs |\n"
@@ -286,17 +279,25 @@ int main(int argc, char** argv) {
   }
   if (a.meshes.empty()) usage_error("no MESH given");
 
-  ParamRequest req;
+  // The command line as a declaration: MESH... x the solver x the init x the repeats.
+  experiment::Declaration d;
+  d.name = "sm_time_param";
   try {
-    req.init = parse_init_method(a.init);
+    d.inits = {parse_init_method(a.init)};
   } catch (const std::invalid_argument& e) {
     usage_error(e.what());
   }
-  req.solver = a.solver;
-  req.solver_options.time_limit_s = a.time_limit;
-  if (a.max_iter > 0) req.solver_options.max_iterations = a.max_iter;
-  req.solver_options.keep_trace = false;  // not written; keeps memory and files small
-  if (!create_backend(req.solver)) usage_error("unknown or not compiled-in solver '" + req.solver + "'");
+  if (!create_backend(a.solver)) usage_error("unknown or not compiled-in solver '" + a.solver + "'");
+  d.solvers = {{a.solver, a.solver, {}, false, -1}};
+  d.constraints = {ConstraintMode::PerFace};
+  d.repeats = a.repeats;
+  d.time_limit_s = a.time_limit;
+  d.max_iterations = a.max_iter;
+  for (const std::string& m : a.meshes) {
+    experiment::MeshDecl md = experiment::make_mesh_decl(m);  // data_dir empty: the path as given
+    md.model = display_name(m);
+    d.meshes.push_back(md);
+  }
 
   nlohmann::json records = nlohmann::json::array();
   if (!a.out.empty()) {
@@ -321,54 +322,23 @@ int main(int argc, char** argv) {
     usage_error("--append needs --out");
   }
 
-  const char* omp_wait = std::getenv("OMP_WAIT_POLICY");
-  const char* omp_threads = std::getenv("OMP_NUM_THREADS");
-  const nlohmann::json env = {{"OMP_WAIT_POLICY", omp_wait ? omp_wait : ""},
-                              {"OMP_NUM_THREADS", omp_threads ? omp_threads : ""}};
-  bool bad_input = false;
-
-  for (const std::string& spec : a.meshes) {
-    LoadedMesh lm;
-    double t_load = 0;
-    try {
-      const auto t0 = Clock::now();
-      lm = load_mesh_spec(spec);
-      t_load = seconds_since(t0);
-    } catch (const std::exception& e) {
-      std::cerr << "sm_time_param: " << e.what() << "\n";
-      bad_input = true;
-      continue;
-    }
-    const std::string name = display_name(spec);
-    for (int r = 0; r < a.repeats; ++r) {
-      const std::string load_before = load_average();
-      const ParamRun run = run_param(lm.mesh, req);
-      nlohmann::json rec = param_stats(lm, spec, req, run, t_load);
-      rec.erase("trace");
-      rec.erase("trace_columns");
-      rec["repeat"] = r;
-      rec["repeats"] = a.repeats;
-      rec["env"] = env;
-      rec["load_average_before"] = load_before;  // other work on the machine inflates times
-      records.push_back(std::move(rec));
-      if (!a.out.empty()) {
-        try {
-          write_json_file(a.out, records);
-        } catch (const std::exception& e) {
-          std::cerr << "sm_time_param: " << e.what() << "\n";
-          return 4;
-        }
-      }
-      std::cerr << "sm_time_param: " << name << " run " << (r + 1) << "/" << a.repeats
-                << ": |V|=" << lm.mesh.num_vertices() << " init " << to_string(run.init.method) << " ("
-                << run.init.iterations << " it) solver " << run.solve.backend << " " << to_string(run.solve.status)
-                << ", " << run.solve.iterations << " it, total " << fmt("%.3f", run.time_total_s) << " s, valid "
-                << (run.valid ? "yes" : "NO") << "\n";
-    }
-  }
+  experiment::RunOptions o;
+  o.program = "sm_time_param";
+  o.skip_bad_meshes = true;  // reported, the others run, exit 2
+  o.on_record = [&](const experiment::RunSpec& rs, const ParamRun& run, const nlohmann::json& rec) {
+    records.push_back(rec);
+    if (!a.out.empty()) write_json_file(a.out, records);  // after every run; IOError: exit 4
+    std::cerr << "sm_time_param: " << d.meshes[rs.mesh].model << " run " << (rs.repeat + 1) << "/" << a.repeats
+              << ": |V|=" << rec.at("vertices").get<int>() << " init " << to_string(run.init.method) << " ("
+              << run.init.iterations << " it) solver " << run.solve.backend << " " << to_string(run.solve.status)
+              << ", " << run.solve.iterations << " it, total " << fmt("%.3f", run.time_total_s) << " s, valid "
+              << (run.valid ? "yes" : "NO") << "\n";
+  };
+  const int rc = experiment::run_declaration(d, o);
+  if (rc == 4) return 4;
 
   const auto table = summarise(records);
   print_table(table);
   if (a.fit) print_fit(table);
-  return bad_input ? 2 : 0;
+  return rc;
 }

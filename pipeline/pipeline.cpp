@@ -139,6 +139,14 @@ void check_param_request(Backend& backend, const ParamRequest& req) {
     throw std::invalid_argument("--objective-lambda must be a finite number >= 0");
 }
 
+InitOptions start_options(const ParamRequest& req) {
+  InitOptions o = req.init_options;
+  o.laplace_min_det_fraction = req.eps_fraction;
+  o.level_objective = req.objective;
+  o.level_objective_lambda = req.objective_lambda;
+  return o;
+}
+
 ParamRun run_param(const TriMesh& mesh, const ParamRequest& req, Backend& backend) {
   const auto t0 = Clock::now();
   check_param_request(backend, req);  // a bad option is a usage error, before any work
@@ -156,14 +164,13 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& req, Backend& backen
   run.constraints = problem.num_constraints();
   run.eps = problem.eps();
 
-  InitOptions init_options = req.init_options;
-  init_options.laplace_min_det_fraction = req.eps_fraction;
-  init_options.level_objective = req.objective;
-  init_options.level_objective_lambda = req.objective_lambda;
+  const InitOptions init_options = start_options(req);
   // --objective distortion, --init auto: from kDistortionMultilevelVertices vertices on the
   // multilevel start, whose levels solve the distortion objective too (coarse-to-fine).
+  const bool computed = req.start.rows() == 0 && req.computed_start;
   const bool distortion_multilevel = req.objective == ObjectiveKind::Distortion && req.init == InitMethod::Auto &&
-                                     req.start.rows() == 0 && mesh.num_vertices() >= kDistortionMultilevelVertices;
+                                     req.start.rows() == 0 && !computed &&
+                                     mesh.num_vertices() >= kDistortionMultilevelVertices;
   std::unique_ptr<AutoStarts> chain;
   if (req.start.rows() > 0) {
     if (req.start.rows() != mesh.num_vertices())
@@ -175,6 +182,11 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& req, Backend& backen
     run.init.success = run.init.certificate.valid;
     run.init.message = "start read from " + req.start_source +
                        (run.init.success ? "" : ": not a certified-valid map (" + run.init.certificate.report() + ")");
+  } else if (computed) {
+    if (req.computed_start->X.rows() != mesh.num_vertices())
+      throw std::invalid_argument("the computed start has " + std::to_string(req.computed_start->X.rows()) +
+                                  " rows, the mesh " + std::to_string(mesh.num_vertices()) + " vertices");
+    run.init = *req.computed_start;
   } else if (distortion_multilevel) {
     run.init = compute_start(mesh, run.target, InitMethod::Multilevel, init_options, req.eps_fraction);
     run.init.message = "auto (distortion objective, |V| >= " + std::to_string(kDistortionMultilevelVertices) +
@@ -186,7 +198,8 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& req, Backend& backen
   } else {
     run.init = compute_start(mesh, run.target, req.init, init_options, req.eps_fraction);
   }
-  run.time_init_s = seconds_since(t0);
+  const double computed_time = computed ? req.computed_start->time_s : 0.0;  // made before t0, once
+  run.time_init_s = seconds_since(t0) + computed_time;
   // --allow-invalid-start: a start that is not a valid map is solved from as it is (the back-end
   // can take it); its end is certified like any other.
   run.started_from_invalid = !run.init.success && req.allow_invalid_start && run.init.X.rows() == mesh.num_vertices() &&
@@ -228,7 +241,7 @@ ParamRun run_param(const TriMesh& mesh, const ParamRequest& req, Backend& backen
       run.init.X = std::move(X);
     }
   }
-  run.time_total_s = seconds_since(t0);
+  run.time_total_s = seconds_since(t0) + computed_time;
   run.valid = run.solve.end_state != EndState::Invalid && run.solve.certificate.valid;
   return run;
 }

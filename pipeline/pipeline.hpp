@@ -1,6 +1,7 @@
 #pragma once
 // The parameterization pipeline shared by the command line and the experiments: initial map,
 // the common problem, a back-end, the certificate, and the run record (stats JSON).
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -23,6 +24,11 @@ struct ParamRequest {
   /// start that is not certified valid is reported as InvalidStart like a failed initial map.
   Points start;
   std::string start_source;  ///< where start came from (for messages and the stats record)
+  /// A start the caller computed with init (e.g. once for several runs that must all solve from
+  /// one map: sm_experiment's shared_start, bench_newton): taken as the initial map as it is
+  /// (method, message, certificate, attempts; --init auto does not walk on to the next start), its
+  /// time_s counted in time_init_s and time_total_s. Ignored when start is given.
+  std::shared_ptr<const InitResult> computed_start;
   /// Solve from the start even when it is not a valid map (`--allow-invalid-start`): only for a
   /// back-end whose info says accepts_invalid_start (ipopt), else the request is refused
   /// (std::invalid_argument, before any work). The end is certified as always: an invalid end is
@@ -75,6 +81,10 @@ struct ParamRun {
 /// valid iterate better than the start (no step taken, the start returned, or an objective not
 /// below the start's). Empty when it left it, or stopped for another reason (converged, a limit).
 std::string stuck_at_start(const SolverSummary& s);
+
+/// The initial-map options run_param computes its starts with (request.init_options with the
+/// request's eps fraction and objective for the multilevel levels).
+InitOptions start_options(const ParamRequest& request);
 
 /// Runs init + solve + certificate on a checked, outward-oriented mesh. With --init auto a start
 /// the back-end cannot leave (stuck_at_start) is left for the next start in the auto order
