@@ -340,6 +340,19 @@ TEST_F(Runner, RefusesBadDeclarationsWritingNothing) {
       {"paper5.json",
        R"({"name": "a", "meshes": [{"file": "gen:icosphere:1", "paper": [1]}], "inits": ["laplace"], "solvers": ["none"]})",
        "'paper' must be an object"},
+      // The fields bench_newton's options became.
+      {"objective.json",
+       R"({"name": "a", "meshes": ["gen:icosphere:1"], "inits": ["laplace"], "solvers": ["none"], "objective": "dirichlet"})",
+       "objective must be paper or distortion, not 'dirichlet'"},
+      {"shared.json",
+       R"({"name": "a", "meshes": ["gen:icosphere:1"], "inits": ["laplace"], "solvers": ["none"], "shared_start": "yes"})",
+       "field 'shared_start' must be true or false, got a string"},
+      {"unfold.json",
+       R"({"name": "a", "meshes": ["gen:icosphere:1"], "inits": ["laplace"], "solvers": ["none"], "local_unfold": 1})",
+       "field 'local_unfold' must be true or false, got a number"},
+      {"solverlimit.json",
+       R"({"name": "a", "meshes": ["gen:icosphere:1"], "inits": ["laplace"], "solvers": [{"name": "none", "time_limit_s": -1}]})",
+       "field 'time_limit_s' of solver none must be a number of seconds in [0, 1e9], got -1"},
   };
   for (const Case& c : cases) {
     write(c.name, c.text);
@@ -416,6 +429,65 @@ TEST_F(Runner, AllowInvalidStartAndOnly) {
   EXPECT_NE(out_.find("field 'allow_invalid_start' of solver ipopt must be true or false, got a number"),
             std::string::npos)
       << out_;
+}
+
+// What bench_newton and sm_time_param did alone, as declaration fields: one start for every solver
+// of a mesh (shared_start), unfold_locally of it (local_unfold), the distortion objective, a
+// solver's own time limit.
+TEST_F(Runner, SharedStartLocalUnfoldObjectiveAndSolverLimits) {
+  const char* decl = R"({"name": "shared", "meshes": ["gen:bumpy:2"], "inits": ["laplace"],
+    "solvers": ["newton", "none", {"name": "ipopt", "time_limit_s": 30}], "time_limit_s": 20,
+    "shared_start": true, "local_unfold": true, "objective": "distortion"})";
+  const std::string recs = make_records("shared", decl);
+  std::map<std::string, nlohmann::json> by;
+  for (const char* s : {"newton", "none", "ipopt"})
+    by[s] = nlohmann::json::parse(read(recs + "/shared/gen-bumpy-2__laplace__" + s + "__per-face__r0.json"));
+  for (const auto& [s, r] : by) {
+    EXPECT_TRUE(r.at("shared_start").get<bool>()) << s;
+    EXPECT_NE(r.at("local_unfold").get<std::string>().find("unfolded locally"), std::string::npos) << s << r;
+    EXPECT_EQ(r.at("objective_definition").at("kind"), "distortion") << s;
+    EXPECT_EQ(r.at("init_requested"), "laplace") << s;
+    EXPECT_EQ(r.at("init"), "laplace") << s;
+    EXPECT_TRUE(r.at("valid").get<bool>()) << s << r.at("solver_message");
+    // every solver from the one start (made once: its measured time the same to the bit), which
+    // none returns as it is
+    EXPECT_EQ(r.at("init_attempts").at(0).at("time_s"), by.at("none").at("init_attempts").at(0).at("time_s")) << s;
+    EXPECT_EQ(r.at("initial_objective").get<double>(), by.at("none").at("objective").get<double>()) << s;
+    EXPECT_GT(r.at("time_init_s").get<double>(), 0) << s;  // the shared start's time, in every record
+  }
+  EXPECT_EQ(by.at("newton").at("time_limit_s"), 20);
+  EXPECT_EQ(by.at("ipopt").at("time_limit_s"), 30);
+  EXPECT_EQ(by.at("ipopt").at("options").at("time_limit_s"), 30);
+  // --time-limit overrides the declaration's and every solver's
+  ASSERT_EQ(run(p("shared.json") + " --list-json"), 0) << out_;
+  for (const auto& r : nlohmann::json::parse(out_).at("runs"))
+    EXPECT_EQ(r.at("time_limit_s"), r.at("solver") == "ipopt" ? 30 : 20) << r;
+  ASSERT_EQ(run(p("shared.json") + " --list-json --time-limit 5"), 0) << out_;
+  for (const auto& r : nlohmann::json::parse(out_).at("runs")) EXPECT_EQ(r.at("time_limit_s"), 5) << r;
+
+  // A shared start that is not a valid map: every run of it recorded as invalid_start (sm_experiment
+  // records such runs; bench_newton leaves the mesh out).
+  const std::string bad = make_records("nostart", R"({"name": "nostart", "meshes": ["gen:tube:12"],
+    "inits": ["laplace"], "solvers": ["newton", "none"], "shared_start": true})");
+  for (const char* s : {"newton", "none"}) {
+    const nlohmann::json r =
+        nlohmann::json::parse(read(bad + "/nostart/gen-tube-12__laplace__" + std::string(s) + "__per-face__r0.json"));
+    EXPECT_EQ(r.at("status"), "invalid_start") << s;
+    EXPECT_FALSE(r.at("init_valid").get<bool>()) << s;
+    EXPECT_EQ(r.at("local_unfold"), "off") << s;
+  }
+}
+
+// The distortion objective only for solvers that solve it (nlopt does not, where it is built).
+TEST_F(Runner, ObjectiveDistortionOnlyForSolversThatSolveIt) {
+  write("d.json", R"({"name": "d", "meshes": ["gen:icosphere:1"], "inits": ["laplace"], "solvers": ["nlopt"],
+    "objective": "distortion"})");
+  EXPECT_EQ(run(p("d.json") + " --check"), 2) << out_;
+  if (out_.find("unknown or not compiled-in solver 'nlopt'") != std::string::npos) GTEST_SKIP() << "no nlopt: " << out_;
+  EXPECT_NE(out_.find("solver nlopt: objective distortion, but the nlopt back-end does not solve it"),
+            std::string::npos)
+      << out_;
+  EXPECT_NE(out_.find(p("d.json")), std::string::npos) << out_;
 }
 
 TEST_F(Runner, HelpAndDefaultOut) {

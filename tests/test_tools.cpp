@@ -3,6 +3,7 @@
 // cannot be written is refused before any work, and an input mesh is never overwritten.
 #include <fstream>
 #include <iterator>
+#include <nlohmann/json.hpp>
 
 #include "program_test.hpp"
 
@@ -60,6 +61,22 @@ TEST_F(TimeParam, AppendAndReportRefuseFilesThatAreNotRunRecords) {
   EXPECT_NE(out_.find("gen:icosphere:2"), std::string::npos) << out_;
 }
 
+TEST_F(TimeParam, ABadMeshIsReportedAndTheOthersRun) {  // through the experiments runner
+  const std::string recs = p("recs.json");
+  EXPECT_EQ(run("--solver none --repeats 2 --out " + recs + " gen:icosphere:1 " + p("missing.off") + " gen:bumpy:1"), 2)
+      << out_;
+  EXPECT_NE(out_.find("missing.off"), std::string::npos) << out_;
+  EXPECT_NE(out_.find("| gen:bumpy:1 |"), std::string::npos) << out_;  // the table
+  const nlohmann::json r = nlohmann::json::parse(read_file(recs));
+  ASSERT_EQ(r.size(), 4u);
+  EXPECT_EQ(r[0].at("input"), "gen:icosphere:1");
+  EXPECT_EQ(r[3].at("input"), "gen:bumpy:1");
+  EXPECT_EQ(r[3].at("repeat"), 1);
+  for (const char* k : {"repeats", "env", "load_average_before", "identity", "time_total_s", "peak_rss_mib"})
+    EXPECT_TRUE(r[0].contains(k)) << k;
+  EXPECT_FALSE(r[0].contains("trace"));
+}
+
 class BenchNewton : public sm::testing::ProgramTest {
  protected:
   BenchNewton() : ProgramTest(SM_BENCH_NEWTON, "bench_newton_test_") {}
@@ -89,6 +106,40 @@ TEST_F(BenchNewton, RefusedMeshesAndStartsAreNotASuccess) {
   const std::string out = p("ok.json");
   EXPECT_EQ(run("--solvers newton --out " + out + " gen:icosphere:2"), 0) << out_;
   EXPECT_NE(read_file(out).find("\"solver\": \"newton\""), std::string::npos);
+}
+
+TEST_F(BenchNewton, EveryBackEndFromTheOneStartWithItsOwnRecordNames) {  // through the experiments runner
+  const std::string out = p("r.json");
+  const std::string args = "--solvers newton,none,ipopt --init barycentric --ipopt-time-limit 30 --time-limit 20";
+  ASSERT_EQ(run(args + " --lod 100 --repeats 2 --out " + out + " gen:bumpy:2"), 0) << out_;
+  EXPECT_NE(out_.find("gen:bumpy:2-lod100: newton vs none: objective gap"), std::string::npos) << out_;
+  EXPECT_NE(out_.find("gen:bumpy:2-lod100: newton vs ipopt: objective gap"), std::string::npos) << out_;
+  const nlohmann::json r = nlohmann::json::parse(read_file(out));
+  ASSERT_EQ(r.size(), 6u);  // solvers x repeats
+  const double start = r[0].at("start_objective");
+  EXPECT_NEAR(r[2].at("objective").get<double>(), start, 1e-12 * start);  // none returns the start
+  for (const auto& j : r) {
+    for (const char* k :
+         {"mesh",           "input",           "vertices",  "faces",  "init",        "init_message", "time_init_s",
+          "local_unfold",   "start_objective", "solver",    "repeat", "iterations",  "time_solve_s", "objective",
+          "objective_kind", "status",          "end_state", "valid",  "certificate", "peak_rss_mib", "load_before",
+          "load_after",     "message",         "revision",  "options"})
+      EXPECT_TRUE(j.contains(k)) << k;
+    EXPECT_EQ(j.at("mesh"), "gen:bumpy:2-lod100");
+    EXPECT_EQ(j.at("input"), "gen:bumpy:2");
+    EXPECT_EQ(j.at("vertices"), 100);
+    EXPECT_EQ(j.at("local_unfold"), "off");
+    EXPECT_EQ(j.at("init"), "barycentric");
+    EXPECT_EQ(j.at("start_objective").get<double>(), start) << j.at("solver");
+    EXPECT_EQ(j.at("init_attempts").at(0).at("time_s"), r[0].at("init_attempts").at(0).at("time_s"));  // made once
+    EXPECT_EQ(j.at("time_limit_s"), j.at("solver") == "ipopt" ? 30 : 20);
+  }
+  // an objective a back-end does not solve is a usage error before any work
+  EXPECT_EQ(run("--solvers newton,nlopt --objective distortion --out " + p("d.json") + " gen:icosphere:1"), 1) << out_;
+  EXPECT_TRUE(out_.find("does not solve the distortion objective") != std::string::npos ||
+              out_.find("'nlopt' is not compiled in") != std::string::npos)
+      << out_;
+  EXPECT_FALSE(std::filesystem::exists(p("d.json")));
 }
 
 TEST_F(BenchNewton, TheInputIsNeverTheOutput) {
