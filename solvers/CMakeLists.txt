@@ -48,8 +48,9 @@ endfunction()
 
 # One line per back-end, in the order `spheremorph solvers` lists them.
 sm_add_backend(ipopt SOURCES ipopt/ipopt_backend.cpp LIBRARIES PkgConfig::IPOPT HELP "Build the Ipopt back-end")
-sm_add_backend(newton SOURCES newton/newton_backend.cpp newton/newton_barrier.cpp
-               HELP "Build the native barrier-Newton back-end")
+sm_add_backend(newton SOURCES newton/newton_backend.cpp newton/newton_barrier.cpp newton/newton_options.cpp
+               newton/newton_state.cpp newton/newton_step.cpp newton/newton_linear.cpp newton/newton_line_search.cpp
+               newton/newton_schedule.cpp HELP "Build the native barrier-Newton back-end")
 sm_add_backend(nlopt SOURCES nlopt/nlopt_backend.cpp PACKAGE NLopt 2.7 CONFIG LIBRARIES NLopt::nlopt
                HELP "Build the NLopt back-end")
 sm_add_backend(ceres SOURCES ceres/ceres_backend.cpp PACKAGE Ceres 2.1 CONFIG LIBRARIES Ceres::ceres

@@ -1,0 +1,116 @@
+#include "newton_step.hpp"
+
+#include <algorithm>
+#include <chrono>
+
+namespace sm::newton {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+}  // namespace
+
+NewtonStep::NewtonStep(const BarrierModel& model, const Options& opt, LinearSolve& linear, bool inertia)
+    : model_(model),
+      opt_(opt),
+      linear_(linear),
+      inertia_(inertia),
+      distortion_(model.problem().objective_kind() == ObjectiveKind::Distortion),
+      reduce_(opt.reduced_tol > 0 && !distortion_) {}
+
+void NewtonStep::assemble_exact(NewtonState& s, double mu_h) {
+  const auto t0 = Clock::now();
+  if (opt_.dual) model_.assemble(HessianMode::Exact, s.mu, nullptr, s.hb.data(), s.z.data());
+  else
+    s.fig.capped_faces += model_.assemble(opt_.hessian == "capped" ? HessianMode::Capped : HessianMode::Exact, mu_h,
+                                          s.cap.data(), s.hb.data());
+  s.fig.t_asm += seconds_since(t0);
+}
+
+bool NewtonStep::exact_step(NewtonState& s, double mu_h, double cg_tol) {
+  assemble_exact(s, mu_h);
+  if (inertia_) linear_.print_inertia(s);  // diagnostic: one more factorization
+  bool ok = false;
+  if (distortion_) {
+    // The energy's exact blocks when their sum with the barrier is positive definite (no inertia
+    // correction: quadratic convergence at the end); otherwise the energy's per-face projected
+    // blocks with the exact barrier (camel-9770: exact blocks with a correction of 1-10 x sigma at
+    // every step, hundreds of gradient-like steps).
+    double no_correction = 0;
+    ok = linear_.factor(s, s.hf, no_correction, opt_.regularization, 0) >= 0 && linear_.solve(s);
+    if (!ok) {
+      model_.set_projected_objective(true);
+      assemble_exact(s, mu_h);
+      model_.set_projected_objective(false);
+      for (int i = 0; i < s.n; ++i) s.hfp[i] = std::max(s.hf[i], 0.0);
+      ok = linear_.factor(s, s.hfp, s.delta_exact, opt_.max_correction, 0) >= 0 && linear_.solve(s);
+      ++s.fig.objective_projected_steps;
+    } else {
+      s.delta_exact = 0;
+    }
+  } else if (reduce_ && linear_.reduced_solve(s, s.hf, s.delta_exact, cg_tol)) {
+    ok = true;
+  } else {
+    ok = linear_.factor(s, s.hf, s.delta_exact, opt_.max_correction, 0) >= 0 && linear_.solve(s);
+  }
+  if (ok) {
+    ++s.fig.exact_steps, s.used_exact = true, s.exact_backoff = 1;
+    if (s.delta_exact > 0) ++s.fig.corrected_steps;
+  } else {
+    s.exact_skip = s.exact_backoff;
+    s.exact_backoff = std::min(2 * s.exact_backoff, 8);
+    s.delta_exact = 0;
+  }
+  return ok;
+}
+
+bool NewtonStep::projected_step(NewtonState& s, double mu_h, double cg_tol) {
+  const auto t0 = Clock::now();
+  model_.assemble(opt_.projection == "abs" ? HessianMode::Absolute : HessianMode::Projected, mu_h, nullptr, s.hb.data(),
+                  opt_.dual && opt_.dual_projected ? s.z.data() : nullptr);
+  for (int i = 0; i < s.n; ++i) s.hfp[i] = std::max(s.hf[i], 0.0);
+  s.fig.t_asm += seconds_since(t0);
+  // the reduced solve first (reduced_projected), as for the exact Hessian: the projected matrix is
+  // positive semidefinite face by face, so CG meets no negative curvature
+  bool ok = reduce_ && opt_.reduced_projected && linear_.reduced_solve(s, s.hfp, s.delta_proj, cg_tol);
+  // not a descent direction though positive definite: numerically singular; more delta
+  for (double floor = 0; !ok && floor <= 1e6; floor = floor == 0 ? 1e-6 : 100 * floor)
+    ok = linear_.factor(s, s.hfp, s.delta_proj, 1e10, floor) >= 0 && linear_.solve(s);
+  if (ok) ++s.fig.projected_steps;
+  return ok;
+}
+
+bool NewtonStep::compute(NewtonState& s, double cg_tol) {
+  for (int k = 0; k < 2 * s.n; ++k) s.g[k] = s.gf[k] + s.mu * s.gb[k];
+  // Predictor (dual = off): the first steps after a decrease of mu use the barrier Hessian of the
+  // previous mu.
+  const double mu_h = s.predictor_left > 0 ? s.mu_prev : s.mu;
+  if (s.predictor_left > 0) --s.predictor_left;
+  s.used_exact = false;
+  s.lam2 = 0;
+  bool ok = false;
+  if (opt_.hessian != "projected" && s.exact_skip == 0 && (s.outer >= opt_.projected_levels || s.projected_done))
+    ok = exact_step(s, mu_h, cg_tol);
+  if (s.exact_skip > 0 && !ok) --s.exact_skip;
+  if (!ok) ok = projected_step(s, mu_h, cg_tol);
+  if (ok && opt_.dual) model_.slack_derivative(s.p.data(), s.dc.data());
+  return ok;
+}
+
+void NewtonStep::accepted(NewtonState& s, double t, double decrease) const {
+  // The projected Hessian travels well far from the solution but converges only linearly; once its
+  // steps are full (t = 1, not limited by a bound) and the decrease of Phi shrinks slowly (ratio >=
+  // projected_switch) for 3 steps in a row, switch to the exact Hessian.
+  if (!s.used_exact && opt_.projected_switch > 0) {
+    s.slow_full_steps = (t >= 1.0 && s.last_decrease > 0 && decrease >= opt_.projected_switch * s.last_decrease)
+                            ? s.slow_full_steps + 1
+                            : 0;
+    if (s.slow_full_steps >= 3 || (opt_.projected_max_steps > 0 && s.fig.projected_steps >= opt_.projected_max_steps))
+      s.projected_done = true;
+  }
+  s.last_decrease = decrease;
+}
+
+}  // namespace sm::newton
