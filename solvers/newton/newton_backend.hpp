@@ -1,7 +1,7 @@
 #pragma once
 // Native primal-dual log-barrier Newton back-end on the product of spheres ("newton"; the barrier
-// multipliers are variables as in Ipopt with dual = on, the default); see newton_backend.cpp for
-// the method, its options and its stopping rule.
+// multipliers are variables as in Ipopt with dual = on, the default); newton_backend.cpp names the
+// parts of the method (options: newton_options.hpp; stopping rule: newton_schedule.hpp).
 #include <memory>
 
 #include "solver.hpp"
