@@ -47,6 +47,7 @@
 #include "newton_schedule.hpp"
 #include "newton_state.hpp"
 #include "newton_step.hpp"
+#include "timing.hpp"
 
 namespace sm {
 namespace {
@@ -78,7 +79,7 @@ struct ThreadScope {
 class Recorder {
  public:
   Recorder(const SolverOptions& options, SolverSummary& sum) : t0_(Clock::now()), options_(options), sum_(sum) {}
-  double elapsed() const { return std::chrono::duration<double>(Clock::now() - t0_).count(); }
+  double elapsed() const { return seconds_since(t0_); }
   // One trace entry for the current iterate; a Stop from the callback sets s.caller_stop.
   void operator()(NewtonState& s, double eps) {
     IterationRecord r;

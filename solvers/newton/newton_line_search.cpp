@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cmath>
 
+#include "timing.hpp"
+
 namespace sm::newton {
 
 LineSearchResult line_search(const BarrierModel& model, const Options& opt, NewtonState& s) {
@@ -40,7 +42,7 @@ LineSearchResult line_search(const BarrierModel& model, const Options& opt, Newt
     }
   }
   r.t = t;
-  s.fig.t_ls += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  s.fig.t_ls += seconds_since(t0);
   return r;
 }
 

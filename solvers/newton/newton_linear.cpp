@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "timing.hpp"
+
 #ifdef SM_NEWTON_HAVE_CHOLMOD
 #include <Eigen/CholmodSupport>
 #endif
@@ -14,8 +16,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 using SpMat = Eigen::SparseMatrix<double>;
-
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 // Eigen's simplicial LDL^T (AMD ordering); positive definite when every pivot is positive.
 class LdltFactor : public SparseFactor {

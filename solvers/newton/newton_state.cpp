@@ -2,6 +2,8 @@
 
 #include <chrono>
 
+#include "timing.hpp"
+
 namespace sm::newton {
 
 NewtonState::NewtonState(const BarrierModel& model, const Points& X)
@@ -30,7 +32,7 @@ void evaluate_derivatives(const BarrierModel& model, NewtonState& s) {
   model.derivatives(s.x.data(), s.E.data(), s.eps_w, false, s.gf.data(), s.gb.data(), s.hf.data(), nullptr);
   model.slacks(s.c.data());
   ++s.derivative_evaluations;
-  s.fig.t_deriv += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  s.fig.t_deriv += seconds_since(t0);
 }
 
 void evaluate_phi(const BarrierModel& model, NewtonState& s) {

@@ -3,14 +3,11 @@
 #include <algorithm>
 #include <chrono>
 
+#include "timing.hpp"
+
 namespace sm::newton {
-namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
-
-}  // namespace
 
 NewtonStep::NewtonStep(const BarrierModel& model, const Options& opt, LinearSolve& linear, bool inertia)
     : model_(model),
