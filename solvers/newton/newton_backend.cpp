@@ -160,7 +160,9 @@ void summarize(const NewtonState& s, const newton::Options& opt, const std::stri
         {"capped_face_blocks", double(fig.capped_faces)},
         // distortion objective: exact-phase steps that took the energy's projected face blocks
         // (its exact ones were indefinite)
-        {"objective_projected_steps", double(fig.objective_projected_steps)}}},
+        {"objective_projected_steps", double(fig.objective_projected_steps)},
+        // and those that took its exact blocks with an inertia correction <= energy_correction_max
+        {"energy_corrected_steps", double(fig.energy_corrected_steps)}}},
       {"factorization", fig.factorizations, fig.t_fact,
        {{"retries", double(fig.refactor)}, {"corrected_steps", double(fig.corrected_steps)},
         {"largest_delta", fig.max_delta}, {"analyses", double(fig.reduced_analyses)},

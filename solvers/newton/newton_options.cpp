@@ -70,6 +70,7 @@ Options parse_options(const SolverOptions& so, std::vector<std::pair<std::string
   o.kkt_max_steps = static_cast<int>(r.integer("kkt_max_steps", o.kkt_max_steps, 0, 1000000000));
   o.stall_steps = static_cast<int>(r.integer("stall_steps", o.stall_steps, 0, 1000000000));
   o.stall_fraction = r.number("stall_fraction", o.stall_fraction, 0, 1);
+  o.energy_correction_max = r.number("energy_correction_max", o.energy_correction_max, 0, 1e30);
   r.finish();
   used.insert(used.end(), r.used().begin(), r.used().end());
   return o;

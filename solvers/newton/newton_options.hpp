@@ -33,6 +33,9 @@ struct Options {
   double dual_kappa = 10, dual_tau = 0.99;
   double curvature_cap = 10, projected_switch = 0.5;
   int projected_levels = 1, projected_max_steps = 40, predictor_steps = 1;
+  // Distortion objective: the largest inertia correction (x sigma) of the exact energy blocks before
+  // the projected ones are taken (0: projected at once when the exact matrix is indefinite).
+  double energy_correction_max = 0.03;
   // Line search (newton_line_search.hpp).
   double extrapolate = 1, armijo = 1e-4, backtrack = 0.5, boundary_fraction = 0.9;
   int max_backtracks = 60;

@@ -17,6 +17,7 @@ struct Figures {
   double t_asm = 0;    // assembly of the Newton matrix
   int exact_steps = 0, projected_steps = 0;
   int objective_projected_steps = 0;  // distortion: exact-phase steps with the energy's projected blocks
+  int energy_corrected_steps = 0;     // distortion: exact-phase steps with the exact blocks + a correction
   long long capped_faces = 0;
   double t_fact = 0, t_analysis = 0;  // factorization and solves; the reduced pattern's analyses (part of t_fact)
   int factorizations = 0, refactor = 0, corrected_steps = 0, reduced_analyses = 0;
@@ -66,6 +67,7 @@ struct NewtonState {
   double last_decrease = 0;
   int exact_skip = 0, exact_backoff = 1;   // after a failed exact step: projected steps before the next try
   double delta_exact = 0, delta_proj = 0;  // the last inertia corrections, per kind of matrix
+  double delta_energy = 0;                 // distortion: the last correction of the exact energy blocks
   int predictor_left = 0;                  // dual = off: steps left with the previous mu's Hessian
   double mu_prev = 0;
 

@@ -32,11 +32,23 @@ bool NewtonStep::exact_step(NewtonState& s, double mu_h, double cg_tol) {
   bool ok = false;
   if (distortion_) {
     // The energy's exact blocks when their sum with the barrier is positive definite (no inertia
-    // correction: quadratic convergence at the end); otherwise the energy's per-face projected
-    // blocks with the exact barrier (camel-9770: exact blocks with a correction of 1-10 x sigma at
-    // every step, hundreds of gradient-like steps).
-    double no_correction = 0;
-    ok = linear_.factor(s, s.hf, no_correction, opt_.regularization, 0) >= 0 && linear_.solve(s);
+    // correction: quadratic convergence at the end); else the exact blocks with the smallest
+    // inertia correction delta * sigma * I found up to energy_correction_max (Ipopt's search: after
+    // a corrected step from its delta / correction_decay, without the uncorrected attempt);
+    // otherwise the energy's per-face projected blocks with the exact barrier. Near the optimum of
+    // a long-limbed mesh the exact matrix has a few small negative eigenvalues at most steps: the
+    // projected blocks there gave hundreds of linearly converging steps (camel-9770: 602), a
+    // correction of 1-10 x sigma gradient-like ones, a small one near-Newton steps
+    // (solvers/newton/README.md).
+    if (s.delta_energy == 0) {
+      double no_correction = 0;
+      ok = linear_.factor(s, s.hf, no_correction, opt_.regularization, 0) >= 0 && linear_.solve(s);
+    }
+    if (!ok && opt_.energy_correction_max > 0) {
+      ok = linear_.factor(s, s.hf, s.delta_energy, opt_.energy_correction_max, 0) >= 0 && linear_.solve(s);
+      if (ok) ++s.fig.energy_corrected_steps;
+    }
+    if (!ok) s.delta_energy = 0;
     if (!ok) {
       model_.set_projected_objective(true);
       assemble_exact(s, mu_h);
