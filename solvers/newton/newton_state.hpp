@@ -68,6 +68,7 @@ struct NewtonState {
   int exact_skip = 0, exact_backoff = 1;   // after a failed exact step: projected steps before the next try
   double delta_exact = 0, delta_proj = 0;  // the last inertia corrections, per kind of matrix
   double delta_energy = 0;                 // distortion: the last correction of the exact energy blocks
+  bool energy_skip = false;                // distortion: the last step took the projected energy blocks
   int predictor_left = 0;                  // dual = off: steps left with the previous mu's Hessian
   double mu_prev = 0;
 

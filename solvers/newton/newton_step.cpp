@@ -39,17 +39,22 @@ bool NewtonStep::exact_step(NewtonState& s, double mu_h, double cg_tol) {
     // a long-limbed mesh the exact matrix has a few small negative eigenvalues at most steps: the
     // projected blocks there gave hundreds of linearly converging steps (camel-9770: 602), a
     // correction of 1-10 x sigma gradient-like ones, a small one near-Newton steps
-    // (solvers/newton/README.md).
-    if (s.delta_energy == 0) {
+    // (solvers/newton/README.md). The step after one with the projected blocks takes them at once
+    // (the search up to the cap costs up to five factorizations; skipping more steps, doubling
+    // while it repeats, cost dragon-9994 80 more steps).
+    const bool try_exact = !s.energy_skip;
+    s.energy_skip = false;
+    if (try_exact && s.delta_energy == 0) {
       double no_correction = 0;
       ok = linear_.factor(s, s.hf, no_correction, opt_.regularization, 0) >= 0 && linear_.solve(s);
     }
-    if (!ok && opt_.energy_correction_max > 0) {
+    if (try_exact && !ok && opt_.energy_correction_max > 0) {
       ok = linear_.factor(s, s.hf, s.delta_energy, opt_.energy_correction_max, 0) >= 0 && linear_.solve(s);
       if (ok) ++s.fig.energy_corrected_steps;
     }
-    if (!ok) s.delta_energy = 0;
     if (!ok) {
+      s.delta_energy = 0;
+      s.energy_skip = try_exact;
       model_.set_projected_objective(true);
       assemble_exact(s, mu_h);
       model_.set_projected_objective(false);
