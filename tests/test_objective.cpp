@@ -99,6 +99,37 @@ TEST(DistortionObjective, NewtonSolveIsCertifiedAndLessDistorted) {
   EXPECT_NEAR(e.objective(dist.solve.X.data()), dist.solve.final_objective, 1e-9 * dist.solve.final_objective);
 }
 
+// energy_correction_max: the exact energy blocks with a small inertia correction where the exact
+// matrix is indefinite (the default), or the projected blocks at once (0). Both end converged and
+// certified (not necessarily at the same local minimum: the energy is not convex); only the
+// default takes corrected steps; a negative cap is refused.
+double phase_figure(const SolverSummary& s, const std::string& phase, const std::string& name) {
+  for (const SolvePhase& p : s.phases)
+    if (p.name == phase)
+      for (const auto& [k, v] : p.figures)
+        if (k == name) return v;
+  ADD_FAILURE() << "no figure " << phase << "." << name;
+  return -1;
+}
+
+TEST(DistortionObjective, CorrectedExactEnergyBlocksOrProjectedOnes) {
+  const TriMesh mesh = shapes::bent_tube(30, 10, 4.0, 0.4, 2.0);
+  ParamRequest req;
+  req.objective = ObjectiveKind::Distortion;
+  const ParamRun corrected = run_param(mesh, req);
+  req.solver_options.backend_options = {{"energy_correction_max", "0"}};
+  const ParamRun projected = run_param(mesh, req);
+  for (const ParamRun* r : {&corrected, &projected}) {
+    ASSERT_TRUE(r->succeeded()) << r->solve.message;
+    EXPECT_EQ(r->solve.status, SolveStatus::Converged) << r->solve.message;
+    EXPECT_TRUE(r->solve.certificate.valid);
+  }
+  EXPECT_GT(phase_figure(corrected.solve, "assembly", "energy_corrected_steps"), 0);
+  EXPECT_EQ(phase_figure(projected.solve, "assembly", "energy_corrected_steps"), 0);
+  req.solver_options.backend_options = {{"energy_correction_max", "-1"}};
+  EXPECT_THROW(run_param(mesh, req), std::invalid_argument);
+}
+
 // The multilevel start with distortion level solves: valid, and its levels solved.
 TEST(DistortionObjective, MultilevelStartWithDistortionLevels) {
   const TriMesh mesh = shapes::bent_tube(60, 16, 6.0, 0.4, 2.5);

@@ -41,7 +41,7 @@ bool NewtonStep::exact_step(NewtonState& s, double mu_h, double cg_tol) {
     // correction of 1-10 x sigma gradient-like ones, a small one near-Newton steps
     // (solvers/newton/README.md). The step after one with the projected blocks takes them at once
     // (the search up to the cap costs up to five factorizations; skipping more steps, doubling
-    // while it repeats, cost dragon-9994 80 more steps).
+    // while it repeats, cost dragon-9994 67 more steps: 292 against 225).
     const bool try_exact = !s.energy_skip;
     s.energy_skip = false;
     if (try_exact && s.delta_energy == 0) {
