@@ -14,6 +14,16 @@ namespace sm {
 // AutoStarts::unusable_reason).
 constexpr double kMaxNonpositiveFraction = 1e-3;
 
+MultilevelOptions multilevel_options(const InitOptions& init, double eps_fraction, int vertices) {
+  MultilevelOptions o;
+  o.eps_fraction = eps_fraction;
+  o.coarse_init = init;
+  o.objective = init.level_objective, o.objective_lambda = init.level_objective_lambda;
+  if (o.objective == ObjectiveKind::Distortion && vertices >= kDistortionFineLevelsVertices)
+    o.level_ratio = 2, o.target_pull = 0;
+  return o;
+}
+
 AutoStarts::AutoStarts(const TriMesh& mesh, const Points& target, const InitOptions& init, double eps_fraction)
     : mesh_(mesh), target_(target), init_(init), eps_fraction_(eps_fraction) {}
 
@@ -50,10 +60,7 @@ bool AutoStarts::next() {
     } else if (stage_ == 1) {
       r = tutte_init(mesh_, target_, init_);
     } else {
-      MultilevelOptions o;
-      o.eps_fraction = eps_fraction_;
-      o.coarse_init = init_;
-      o.objective = init_.level_objective, o.objective_lambda = init_.level_objective_lambda;
+      MultilevelOptions o = multilevel_options(init_, eps_fraction_, mesh_.num_vertices());
       // a small mesh would get its auto start back: refined from a quarter of its size instead,
       // as multilevel_init does when that start is unusable
       if (mesh_.num_vertices() <= 2 * o.coarse_vertices) o.coarse_vertices = std::max(4, mesh_.num_vertices() / 4);
@@ -124,11 +131,7 @@ InitResult AutoStarts::result() const {
 InitResult compute_start(const TriMesh& mesh, const Points& target, InitMethod method, const InitOptions& init,
                          double eps_fraction) {
   if (method == InitMethod::Multilevel) {
-    MultilevelOptions o;
-    o.eps_fraction = eps_fraction;
-    o.coarse_init = init;
-    o.objective = init.level_objective, o.objective_lambda = init.level_objective_lambda;
-    return multilevel_init(mesh, target, o);
+    return multilevel_init(mesh, target, multilevel_options(init, eps_fraction, mesh.num_vertices()));
   }
   if (method != InitMethod::Auto) return initial_map(mesh, target, method, init);
   AutoStarts chain(mesh, target, init, eps_fraction);

@@ -68,6 +68,20 @@ struct MultilevelOptions {
   double objective_lambda = kDefaultDistortionLambda;
 };
 
+/// From this many vertices the distortion objective's multilevel start refines by level_ratio 2
+/// and places re-inserted vertices without target pull (multilevel_options).
+constexpr int kDistortionFineLevelsVertices = 20000;
+
+/// The multilevel options compute_start and AutoStarts use for a mesh of `vertices` vertices:
+/// the defaults with init as the coarse start's options, eps_fraction, and init's level objective.
+/// For the distortion objective from kDistortionFineLevelsVertices vertices, level_ratio 2 and
+/// target_pull 0 (the pull is towards eq. 7's targets, which the distortion energy does not
+/// have): measured on the three shared meshes above 20k, total time 27.4 -> 15.4 s
+/// (gargoyle-25953), 39.1 -> 32.4 s (bunny-37706), 108.9 -> 48.0 s (nefertiti-49971, 115 -> 35
+/// final steps); below, mixed (camel-9770 16.1 -> 12.0 s, bullet-13878 4.2 -> 9.1 s,
+/// frog-9555 3.1 -> 4.3 s) (results/objective/README.md, round 2).
+MultilevelOptions multilevel_options(const InitOptions& init, double eps_fraction, int vertices);
+
 /// Coarse-to-fine start for mesh (closed, manifold, genus 0, outward oriented) with targets
 /// target (#V x 3 unit vectors, eq. 7). method = Multilevel; success = the certificate holds.
 /// iterations = back-end iterations over all levels; message describes the levels. When a step

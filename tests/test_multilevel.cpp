@@ -141,6 +141,31 @@ TEST(Multilevel, SmallMeshGetsTheAutoStart) {
   EXPECT_NE(r.message.find("auto start used"), std::string::npos) << r.message;
 }
 
+// The options compute_start and the auto order use: the defaults, except finer levels without
+// target pull for the distortion objective on large meshes.
+TEST(Multilevel, OptionsByObjectiveAndSize) {
+  InitOptions init;
+  init.level_objective = ObjectiveKind::Paper;
+  const MultilevelOptions defaults;
+  for (const int n : {1000, kDistortionFineLevelsVertices, 200000}) {
+    const MultilevelOptions p = multilevel_options(init, 2e-3, n);
+    EXPECT_EQ(p.level_ratio, defaults.level_ratio);
+    EXPECT_EQ(p.target_pull, defaults.target_pull);
+    EXPECT_EQ(p.eps_fraction, 2e-3);
+    EXPECT_EQ(p.objective, ObjectiveKind::Paper);
+  }
+  init.level_objective = ObjectiveKind::Distortion;
+  init.level_objective_lambda = 0.5;
+  const MultilevelOptions small = multilevel_options(init, 1e-3, kDistortionFineLevelsVertices - 1);
+  EXPECT_EQ(small.level_ratio, defaults.level_ratio);
+  EXPECT_EQ(small.target_pull, defaults.target_pull);
+  EXPECT_EQ(small.objective, ObjectiveKind::Distortion);
+  EXPECT_EQ(small.objective_lambda, 0.5);
+  const MultilevelOptions large = multilevel_options(init, 1e-3, kDistortionFineLevelsVertices);
+  EXPECT_EQ(large.level_ratio, 2.0);
+  EXPECT_EQ(large.target_pull, 0.0);
+}
+
 TEST(Multilevel, RefusesBadOptionsAndSizes) {
   const TriMesh m = tube();
   const Points target = target_of(m);
