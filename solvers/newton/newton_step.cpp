@@ -27,8 +27,13 @@ void NewtonStep::assemble_exact(NewtonState& s, double mu_h) {
 }
 
 bool NewtonStep::exact_step(NewtonState& s, double mu_h, double cg_tol) {
-  assemble_exact(s, mu_h);
-  if (inertia_) linear_.print_inertia(s);  // diagnostic: one more factorization
+  // distortion: the step after one with the energy's projected blocks takes them at once (below),
+  // so the exact matrix is not assembled for it
+  const bool try_exact = !(distortion_ && s.energy_skip);
+  if (try_exact) {
+    assemble_exact(s, mu_h);
+    if (inertia_) linear_.print_inertia(s);  // diagnostic: one more factorization
+  }
   bool ok = false;
   if (distortion_) {
     // The energy's exact blocks when their sum with the barrier is positive definite (no inertia
@@ -42,7 +47,6 @@ bool NewtonStep::exact_step(NewtonState& s, double mu_h, double cg_tol) {
     // (solvers/newton/README.md). The step after one with the projected blocks takes them at once
     // (the search up to the cap costs up to five factorizations; skipping more steps, doubling
     // while it repeats, cost dragon-9994 67 more steps: 292 against 225).
-    const bool try_exact = !s.energy_skip;
     s.energy_skip = false;
     if (try_exact && s.delta_energy == 0) {
       double no_correction = 0;
